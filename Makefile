@@ -1,0 +1,38 @@
+# sandfish: every target works from a clean clone on a fresh machine.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+export MUJOCO_GL ?= egl
+
+.PHONY: install demo test bench lint reproduce clean system-deps
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --upgrade pip
+	$(BIN)/pip install -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/sandfish demo --out docs/figures
+
+test: $(STAMP) system-deps
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(BIN)/python -m sandfish.bench --out BENCHMARKS.md
+
+lint: $(STAMP)
+	$(BIN)/ruff check sandfish tests examples
+
+# System packages the tests need (the DEM cross-check runs Debian's LIGGGHTS).
+system-deps:
+	@command -v liggghts >/dev/null 2>&1 || { \
+	  echo "installing liggghts (Debian package) for the DEM cross-check"; \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq liggghts) >/dev/null || \
+	  { echo "could not install liggghts: run 'apt-get install liggghts' as root"; exit 1; }; }
+
+clean:
+	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,5 @@
+import sys
+
+from sandfish.cli import main
+
+sys.exit(main())

@@ -1,0 +1,397 @@
+"""Granular media: the paper's constants, the rod-drag force laws and their depth scaling.
+
+Every constant of Maladen et al. 2011 (J. R. Soc. Interface, electronic supplementary material)
+that describes a granular medium lives here, once, in SI units. The paper's N/cm^2, cm and
+g/cm^3 appear only in this module, converted once where they are typed in, each with its source.
+
+Force laws (supplement eq. 20). On the reference rod (square cross-section, width = height = b,
+length d), dragged with velocity at angle ``psi`` to its axis::
+
+    F_perp(psi) = C_S sin(beta_0),  tan(beta_0) = gamma sin(psi)
+    F_par(psi)  = C_F cos(psi) + C_L (1 - sin(psi))
+
+``F_perp`` acts normal to the rod axis, ``F_par`` along it, both against the motion. For the end
+cap, whose face is perpendicular to the rod axis, ``psi`` is replaced by ``pi/2 - psi``: the cap's
+"perpendicular" force is then the one normal to the cap face (along the rod axis) and its
+"parallel" force lies in the face plane (normal to the rod axis).
+
+Depth: resistive forces grow linearly with depth below the free surface (paper section 7,
+refs. 47-48) and vanish above it. The fits are forces at a reference depth; see
+:data:`REFERENCE_DEPTH_M` for what we assume and why.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from scipy import optimize
+
+__all__ = [
+    "ForceFit",
+    "Grains",
+    "Rod",
+    "RegionCoefficients",
+    "Medium",
+    "FitReport",
+    "MEDIA",
+    "GRAINS",
+    "REFERENCE_DEPTH_M",
+    "get_medium",
+    "medium_names",
+    "fit_force_law",
+    "medium_from_table",
+]
+
+# --- unit conversions, used only where the paper's numbers are typed in -------------------------
+_CM = 1e-2  # m per cm
+_MM = 1e-3  # m per mm
+_N_PER_CM2 = 1e4  # Pa per N/cm^2
+_G_PER_CM3 = 1e3  # kg/m^3 per g/cm^3
+
+# The supplement does not state the depth at which the table S3 rod-drag forces were measured.
+# The only rod-drag depth it gives is that of the validation drag (figure S1: cylinder "immersed
+# to a depth of 7.6 cm"), done in the same simulated bed, so we take 7.6 cm (depth of the rod's
+# centre below the free surface) as the depth at which the fits hold. Wave efficiency does not
+# depend on this choice (every force scales by the same factor); only absolute forces do.
+REFERENCE_DEPTH_M = 7.6 * _CM  # Ref: supplement figure S1 caption
+
+
+def _check_psi(psi, name: str = "psi") -> np.ndarray:
+    """Return psi as a float array, raising ValueError if any value lies outside [0, pi/2]."""
+    arr = np.asarray(psi, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {psi!r}")
+    tol = 1e-12
+    if np.any(arr < -tol) or np.any(arr > math.pi / 2 + tol):
+        bad = arr[(arr < -tol) | (arr > math.pi / 2 + tol)].ravel()[0]
+        raise ValueError(f"{name} must lie in [0, pi/2] rad, got {bad!r}")
+    return np.clip(arr, 0.0, math.pi / 2)
+
+
+@dataclasses.dataclass(frozen=True)
+class ForceFit:
+    """The four constants of supplement eq. 20 for one surface of the reference rod.
+
+    Attributes:
+      c_s: C_S, newtons.
+      c_f: C_F, newtons.
+      c_l: C_L, newtons.
+      gamma: dimensionless.
+    """
+
+    c_s: float
+    c_f: float
+    c_l: float
+    gamma: float
+
+    def perpendicular(self, psi) -> np.ndarray:
+        """F_perp(psi) in N: C_S sin(atan(gamma sin psi)). ``psi`` in rad, no range check."""
+        g = self.gamma * np.sin(psi)
+        return self.c_s * g / np.sqrt(1.0 + g * g)
+
+    def parallel(self, psi) -> np.ndarray:
+        """F_par(psi) in N: C_F cos psi + C_L (1 - sin psi). ``psi`` in rad, no range check."""
+        return self.c_f * np.cos(psi) + self.c_l * (1.0 - np.sin(psi))
+
+    def as_tuple(self) -> tuple[float, float, float, float]:
+        return (self.c_s, self.c_f, self.c_l, self.gamma)
+
+
+@dataclasses.dataclass(frozen=True)
+class Rod:
+    """The square rod on which a force fit was measured. Lengths in metres."""
+
+    width: float
+    height: float
+    length: float
+
+    @property
+    def side_area(self) -> float:
+        """Sagittal area height x length (m^2): the area side forces are normalised by."""
+        return self.height * self.length
+
+    @property
+    def cap_area(self) -> float:
+        """End-cap area width x height (m^2)."""
+        return self.width * self.height
+
+
+@dataclasses.dataclass(frozen=True)
+class Grains:
+    """Particle and contact parameters of a simulated granular medium (table S1, "Simulation").
+
+    Attributes:
+      name: preset name.
+      diameters: particle diameters (m) of the mixture.
+      number_fractions: fraction of particles of each diameter (sums to 1).
+      density: particle density, kg/m^3.
+      hardness: k in F_n = k delta^(3/2) - G_n v_n delta^(1/2), kg s^-2 m^-1/2.
+      damping: G_n, kg m^-1/2 s^-1.
+      mu_pp: particle-particle Coulomb friction coefficient.
+      mu_bp: body-particle Coulomb friction coefficient.
+      restitution: particle-particle restitution coefficient at 0.48 m/s impact.
+    """
+
+    name: str
+    diameters: tuple[float, ...]
+    number_fractions: tuple[float, ...]
+    density: float
+    hardness: float
+    damping: float
+    mu_pp: float
+    mu_bp: float
+    restitution: float
+
+    @property
+    def mean_diameter(self) -> float:
+        return float(np.dot(self.diameters, self.number_fractions))
+
+
+@dataclasses.dataclass(frozen=True)
+class RegionCoefficients:
+    """Piecewise-linear stress coefficients of table S2 for one region, in Pa.
+
+    P_perp = cs_perp + c_perp * psi, P_par = cs_par + c_par * psi (region 1 uses
+    ``c_par * (pi/2 - psi)`` for the parallel stress; see supplement eq. 7).
+    """
+
+    c_perp: float
+    cs_perp: float
+    c_par: float
+    cs_par: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Medium:
+    """A granular medium as the resistive force theory sees it.
+
+    Attributes:
+      name: preset or user name.
+      side: eq. 20 fit of the forces on the rod's length (sides), N on ``rod``.
+      cap: eq. 20 fit of the forces on one end cap, N on ``rod``.
+      rod: the rod the fits were measured on.
+      volume_fraction: packing fraction phi of the bed.
+      reference_depth: depth (m) of the rod's centre below the free surface at which the fits hold.
+      grains: particle and contact parameters (table S1), or None for a user medium.
+      regions: table S2 coefficients by region number (1, 2, 3), where the paper gives them.
+    """
+
+    name: str
+    side: ForceFit
+    cap: ForceFit
+    rod: Rod
+    volume_fraction: float
+    reference_depth: float = REFERENCE_DEPTH_M
+    grains: Grains | None = None
+    regions: dict[int, RegionCoefficients] | None = None
+
+    def __post_init__(self):
+        if not (0.0 < self.volume_fraction < 1.0):
+            raise ValueError(
+                f"volume_fraction must lie in (0, 1), got {self.volume_fraction!r}")
+        if not (self.reference_depth > 0.0):
+            raise ValueError(f"reference_depth must be > 0 m, got {self.reference_depth!r}")
+        for label, v in (("rod.width", self.rod.width), ("rod.height", self.rod.height),
+                         ("rod.length", self.rod.length)):
+            if not v > 0:
+                raise ValueError(f"{label} must be > 0 m, got {v!r}")
+
+    # --- forces on the reference rod, newtons ---------------------------------------------------
+    def side_forces(self, psi) -> tuple[np.ndarray, np.ndarray]:
+        """(F_perp, F_par) in N on the reference rod's sides at the reference depth."""
+        p = _check_psi(psi)
+        return self.side.perpendicular(p), self.side.parallel(p)
+
+    def cap_forces(self, psi) -> tuple[np.ndarray, np.ndarray]:
+        """(F_normal, F_shear) in N on one end cap, ``psi`` = angle of velocity to the rod axis.
+
+        ``F_normal`` is normal to the cap face (along the rod axis): eq. 20's F_perp evaluated at
+        pi/2 - psi. ``F_shear`` lies in the cap plane: eq. 20's F_par at pi/2 - psi.
+        """
+        p = math.pi / 2 - _check_psi(psi)
+        return self.cap.perpendicular(p), self.cap.parallel(p)
+
+    # --- stresses, pascals ---------------------------------------------------------------------
+    def side_stresses(self, psi) -> tuple[np.ndarray, np.ndarray]:
+        """(P_perp, P_par) in Pa: side forces over the rod's sagittal area b d."""
+        fp, fa = self.side_forces(psi)
+        return fp / self.rod.side_area, fa / self.rod.side_area
+
+    def cap_stresses(self, psi) -> tuple[np.ndarray, np.ndarray]:
+        """(P_normal, P_shear) in Pa: cap forces over the cap area b^2."""
+        fn, fs = self.cap_forces(psi)
+        return fn / self.rod.cap_area, fs / self.rod.cap_area
+
+    # --- depth ---------------------------------------------------------------------------------
+    def depth_factor(self, depth) -> np.ndarray:
+        """Force multiplier at ``depth`` (m below the free surface): depth / reference, 0 above."""
+        d = np.asarray(depth, dtype=float)
+        return np.maximum(d, 0.0) / self.reference_depth
+
+    def with_fits(self, side: ForceFit | None = None, cap: ForceFit | None = None,
+                  name: str | None = None) -> Medium:
+        """A copy with other fits (e.g. refitted from DEM rod drag)."""
+        return dataclasses.replace(self, side=side or self.side, cap=cap or self.cap,
+                                   name=name or self.name, regions=None)
+
+
+# --- presets --------------------------------------------------------------------------------------
+
+# Ref: table S1 (simulation column), 3 mm glass particles.
+GLASS_3MM = Grains(
+    name="glass-3mm",
+    diameters=(3.0 * _MM, 3.4 * _MM),
+    number_fractions=(0.5, 0.5),
+    density=2.47 * _G_PER_CM3,
+    hardness=2e6,
+    damping=15.0,
+    mu_pp=0.10,
+    mu_bp=0.27,
+    restitution=0.88,
+)
+# Ref: table S1 (simulation column), 6 mm plastic particles.
+PLASTIC_6MM = Grains(
+    name="plastic-6mm",
+    diameters=(5.81 * _MM, 5.93 * _MM),
+    number_fractions=(0.5, 0.5),
+    density=1.06 * _G_PER_CM3,
+    hardness=2e5,
+    damping=5.0,
+    mu_pp=0.080,
+    mu_bp=0.27,
+    restitution=0.88,
+)
+GRAINS: dict[str, Grains] = {g.name: g for g in (GLASS_3MM, PLASTIC_6MM)}
+
+# Ref: section 3 and figure S3: square rod 1.6 x 1.6 x 4 cm in 3 mm glass.
+ROD_3MM = Rod(width=1.6 * _CM, height=1.6 * _CM, length=4.0 * _CM)
+# Ref: figure S4: square rod 1.6 x 1.6 x 7 cm in 6 mm plastic.
+ROD_6MM = Rod(width=1.6 * _CM, height=1.6 * _CM, length=7.0 * _CM)
+
+# Ref: table S2 (N/cm^2), fitted to the 3 mm LP force laws of figure 2b,c.
+_TABLE_S2_N_PER_CM2 = {
+    1: dict(c_perp=0.0, cs_perp=0.79, c_par=0.27, cs_par=0.0),
+    2: dict(c_perp=0.36, cs_perp=0.3, c_par=0.0, cs_par=0.16),
+    3: dict(c_perp=1.3, cs_perp=0.0, c_par=0.14, cs_par=0.074),
+}
+TABLE_S2 = {
+    region: RegionCoefficients(**{k: v * _N_PER_CM2 for k, v in coeffs.items()})
+    for region, coeffs in _TABLE_S2_N_PER_CM2.items()
+}
+
+MEDIA: dict[str, Medium] = {
+    "glass-3mm-lp": Medium(
+        name="glass-3mm-lp",
+        side=ForceFit(5.57, 2.30, -1.74, 1.93),  # Ref: table S3, 3 mm LP length
+        cap=ForceFit(19.52, 1.24, -0.99, 0.14),  # Ref: table S3, 3 mm LP end cap
+        rod=ROD_3MM,
+        volume_fraction=0.60,  # Ref: section 2, loosely packed
+        grains=GLASS_3MM,
+        regions=TABLE_S2,
+    ),
+    "glass-3mm-cp": Medium(
+        name="glass-3mm-cp",
+        side=ForceFit(7.70, 2.79, -2.03, 1.575),  # Ref: table S3, 3 mm CP length
+        cap=ForceFit(42.16, 1.87, -1.58, 0.088),  # Ref: table S3, 3 mm CP end cap
+        rod=ROD_3MM,
+        volume_fraction=0.62,  # Ref: section 2, closely packed
+        grains=GLASS_3MM,
+    ),
+    "plastic-6mm": Medium(
+        name="plastic-6mm",
+        side=ForceFit(3.21, 1.34, -0.82, 2.79),  # Ref: table S3, 6 mm length
+        cap=ForceFit(0.73, 0.30, -0.19, 0.52),  # Ref: table S3, 6 mm end cap
+        rod=ROD_6MM,
+        # Figure S4 says "loosely packed" without a number; we assume the 3 mm LP value.
+        volume_fraction=0.60,
+        grains=PLASTIC_6MM,
+    ),
+}
+
+
+def medium_names() -> tuple[str, ...]:
+    return tuple(MEDIA)
+
+
+def get_medium(medium: str | Medium) -> Medium:
+    """Return a preset by name (or the Medium itself). Raises ValueError for an unknown name."""
+    if isinstance(medium, Medium):
+        return medium
+    try:
+        return MEDIA[medium]
+    except (KeyError, TypeError):
+        raise ValueError(
+            f"medium must be one of {', '.join(MEDIA)} (or a Medium), got {medium!r}") from None
+
+
+# --- fitting eq. 20 to measured rod-drag tables -------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class FitReport:
+    """Result of fitting eq. 20: the fit, its RMS residual (N) and R^2 over both components."""
+
+    fit: ForceFit
+    rms_residual: float
+    r_squared: float
+
+
+def fit_force_law(psi: Sequence[float], f_perp: Sequence[float], f_par: Sequence[float],
+                  surface: str = "side", initial: ForceFit | None = None) -> FitReport:
+    """Least-squares fit of eq. 20 to measured (psi, F_perp, F_par) points.
+
+    Args:
+      psi: angles between velocity and rod axis, rad in [0, pi/2].
+      f_perp, f_par: measured forces (N) normal to and along the surface's reference direction:
+        for ``surface="side"`` the rod axis, for ``surface="cap"`` the cap face (so ``f_perp`` is
+        the force along the rod axis on the cap).
+      surface: "side" or "cap"; for caps the law is evaluated at pi/2 - psi.
+      initial: starting constants (default: 3 mm LP preset of the same surface).
+    """
+    if surface not in ("side", "cap"):
+        raise ValueError(f"surface must be 'side' or 'cap', got {surface!r}")
+    p = _check_psi(psi)
+    fp = np.asarray(f_perp, dtype=float)
+    fa = np.asarray(f_par, dtype=float)
+    if not (p.shape == fp.shape == fa.shape) or p.ndim != 1:
+        raise ValueError(
+            f"psi, f_perp, f_par must be 1-D of one length, got {p.shape}, {fp.shape}, {fa.shape}")
+    if p.size < 4:
+        raise ValueError(f"need at least 4 points to fit 4 constants, got {p.size}")
+    if not (np.all(np.isfinite(fp)) and np.all(np.isfinite(fa))):
+        raise ValueError("f_perp and f_par must be finite")
+    arg = math.pi / 2 - p if surface == "cap" else p
+    if initial is None:
+        preset = MEDIA["glass-3mm-lp"]
+        initial = preset.cap if surface == "cap" else preset.side
+
+    def residual(x):
+        f = ForceFit(*x)
+        return np.concatenate([f.perpendicular(arg) - fp, f.parallel(arg) - fa])
+
+    sol = optimize.least_squares(
+        residual, x0=np.array(initial.as_tuple()),
+        bounds=([0.0, -np.inf, -np.inf, 1e-6], [np.inf, np.inf, np.inf, np.inf]),
+        x_scale="jac")
+    res = sol.fun
+    data = np.concatenate([fp, fa])
+    ss_tot = float(np.sum((data - data.mean()) ** 2))
+    r2 = 1.0 - float(np.sum(res**2)) / ss_tot if ss_tot > 0 else float("nan")
+    return FitReport(ForceFit(*map(float, sol.x)), float(np.sqrt(np.mean(res**2))), r2)
+
+
+def medium_from_table(name: str, side_table, cap_table, rod: Rod, volume_fraction: float,
+                      reference_depth: float = REFERENCE_DEPTH_M,
+                      grains: Grains | None = None) -> tuple[Medium, FitReport, FitReport]:
+    """Build a Medium from measured tables, each a (psi, F_perp, F_par) triple of sequences.
+
+    Returns the medium and the two fit reports (side, cap).
+    """
+    side = fit_force_law(*side_table, surface="side")
+    cap = fit_force_law(*cap_table, surface="cap")
+    medium = Medium(name=name, side=side.fit, cap=cap.fit, rod=rod,
+                    volume_fraction=volume_fraction, reference_depth=reference_depth,
+                    grains=grains)
+    return medium, side, cap
