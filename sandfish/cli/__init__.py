@@ -14,8 +14,15 @@ import sys
 _COMMAND_MODULES = ("rft", "demo")
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """Reports usage errors as one readable line (exit status 2) instead of the usage block."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _OneLineParser(
         prog="sandfish",
         description="Sand-swimming of the sandfish lizard and robot in granular media.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
