@@ -1,0 +1,307 @@
+"""The stable step: granular force and joint servos treated implicitly, plus the explicit reference.
+
+Why: the 16 g, 50-segment sandfish has 0.32 g segments, a regularised granular force that acts
+like a ~650 N s/m damper per segment near rest, and stiff position servos. Forces written to
+``xfrc_applied`` and MuJoCo's own ``mj_step`` blow up within a few steps at dt = 1e-4 and need
+dt <= 4e-6. :class:`ImplicitStepper` linearises the granular force (``D = -dF/dv`` per force
+point, :mod:`sandfish.granular`) and the servos (``Kp``, ``Kv``) and solves, per step::
+
+    (M + dt (K + Kv) + dt^2 Kp) dv = dt f - dt^2 Kp v,    K = sum J^T D J
+
+with MuJoCo's mass matrix, bias, passive and actuator forces (``f = qfrc_smooth`` of
+``mj_forward`` plus the granular generalised force), then ``v += dv`` and ``q`` by
+``mj_integratePos(q, v, dt)``. ``Kp``, ``Kv`` come from position-actuator gain/bias
+parameters (zero for a servo saturated at its ``forcerange``) plus joint stiffness and damping.
+
+:class:`ExplicitStepper` is the reference the tests compare against at a tiny dt: the granular
+force as a ``mjcb_passive`` callback (:func:`granular_callback`) and MuJoCo's ``mj_step``.
+
+Both raise :class:`SimulationError` on NaN/Inf state or any MuJoCo warning (never a silent
+reset). Bodies have no contacts: the bed is a force field, not a geom.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from sandfish.granular import GranularForce
+
+__all__ = [
+    "DEFAULT_DT",
+    "SimulationError",
+    "ImplicitStepper",
+    "ExplicitStepper",
+    "Servos",
+    "granular_callback",
+    "check_warnings",
+]
+
+# Default timestep (s) of the implicit step: stable for the sandfish (both shapes) and the robot
+# in all three media (tests/test_stepper.py), and halving it changes results < 1 %.
+DEFAULT_DT = 1e-4
+
+_HINGE_OR_SLIDE = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+
+Control = Callable[[float], np.ndarray]
+
+
+class SimulationError(RuntimeError):
+    """A simulation went unstable (NaN/Inf state) or MuJoCo raised a warning."""
+
+
+def check_warnings(data: mujoco.MjData) -> None:
+    """Raise SimulationError if any of ``data.warning``'s counters is non-zero."""
+    hits = [(mujoco.mjtWarning(i).name, int(data.warning[i].number), int(data.warning[i].lastinfo))
+            for i in range(len(data.warning)) if data.warning[i].number > 0]
+    if hits:
+        text = ", ".join(f"{n} x{c} (last info {info})" for n, c, info in hits)
+        raise SimulationError(f"MuJoCo warnings at t = {data.time:.6g} s: {text}")
+
+
+def _check_finite(data: mujoco.MjData, step: int) -> None:
+    if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+        bad = int(np.flatnonzero(~np.isfinite(data.qvel))[0]) if not np.all(
+            np.isfinite(data.qvel)) else -1
+        raise SimulationError(
+            f"state became NaN/Inf at step {step} (t = {data.time:.6g} s, first bad dof {bad})")
+
+
+def _check_dt(dt) -> float:
+    v = float(dt)
+    if not (math.isfinite(v) and 0.0 < v <= 1e-2):
+        raise ValueError(f"dt must lie in (0, 1e-2] s, got {dt!r}")
+    return v
+
+
+class Servos:
+    """Joint stiffness and damping seen by the implicit solve, per dof.
+
+    Position actuators (fixed gain, affine bias, no activation dynamics, joint transmission on a
+    hinge or slide) give ``kp = gain * gear^2`` and ``kv = -bias[2] * gear^2`` while their
+    unclamped force lies inside ``forcerange``; a saturated servo contributes neither. Joint
+    stiffness and ``dof_damping`` are always included.
+    """
+
+    def __init__(self, model: mujoco.MjModel):
+        self.model = model
+        nv = model.nv
+        self.base_kp = np.zeros(nv)
+        self.base_kv = model.dof_damping.copy()
+        for j in range(model.njnt):
+            if int(model.jnt_type[j]) in _HINGE_OR_SLIDE:
+                self.base_kp[model.jnt_dofadr[j]] += model.jnt_stiffness[j]
+        dofs, gears = [], []
+        for a in range(model.nu):
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or str(a)
+            jid = int(model.actuator_trnid[a, 0])
+            ok = (int(model.actuator_trntype[a]) == mujoco.mjtTrn.mjTRN_JOINT
+                  and int(model.jnt_type[jid]) in _HINGE_OR_SLIDE
+                  and int(model.actuator_gaintype[a]) == mujoco.mjtGain.mjGAIN_FIXED
+                  and int(model.actuator_biastype[a]) in (mujoco.mjtBias.mjBIAS_AFFINE,
+                                                          mujoco.mjtBias.mjBIAS_NONE)
+                  and int(model.actuator_dyntype[a]) == mujoco.mjtDyn.mjDYN_NONE)
+            if not ok:
+                raise ValueError(
+                    f"actuator {name!r}: the implicit step supports position/motor actuators "
+                    "on hinge or slide joints (fixed gain, affine bias, no dynamics)")
+            dofs.append(model.jnt_dofadr[jid])
+            gears.append(model.actuator_gear[a, 0])
+        self.dofs = np.array(dofs, dtype=int)
+        gear = np.array(gears, dtype=float)
+        self.gear2 = gear**2
+        self.gain = model.actuator_gainprm[:, 0].copy()
+        self.bias = model.actuator_biasprm[:, :3].copy()
+        self.force_limited = model.actuator_forcelimited.astype(bool)
+        self.force_range = model.actuator_forcerange.copy()
+        self.ctrl_limited = model.actuator_ctrllimited.astype(bool)
+        self.ctrl_range = model.actuator_ctrlrange.copy()
+
+    def gains(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """(Kp, Kv) per dof at ``data``'s state (after ``mj_forward``)."""
+        kp = self.base_kp.copy()
+        kv = self.base_kv.copy()
+        if self.model.nu:
+            ctrl = data.ctrl
+            if np.any(self.ctrl_limited):
+                ctrl = np.where(self.ctrl_limited,
+                                np.clip(ctrl, self.ctrl_range[:, 0], self.ctrl_range[:, 1]), ctrl)
+            raw = (self.gain * ctrl + self.bias[:, 0] + self.bias[:, 1] * data.actuator_length
+                   + self.bias[:, 2] * data.actuator_velocity)
+            active = ~(self.force_limited & ((raw < self.force_range[:, 0])
+                                             | (raw > self.force_range[:, 1])))
+            np.add.at(kp, self.dofs, np.where(active, -self.bias[:, 1] * self.gear2, 0.0))
+            np.add.at(kv, self.dofs, np.where(active, -self.bias[:, 2] * self.gear2, 0.0))
+        return kp, kv
+
+
+class _Runner:
+    """Shared run loop: control, stepping, checks."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    dt: float
+
+    def _set_ctrl(self, ctrl) -> None:
+        if ctrl is None:
+            return
+        c = np.asarray(ctrl, dtype=float)
+        if c.shape != (self.model.nu,):
+            raise ValueError(f"ctrl must have shape ({self.model.nu},), got {c.shape}")
+        self.data.ctrl[:] = c
+
+    def run(self, duration: float, control: Control | None = None,
+            on_step: Callable[[mujoco.MjData], None] | None = None) -> None:
+        """Advance ``duration`` seconds (rounded to whole steps).
+
+        Args:
+          duration: simulated time, s (>= 0).
+          control: ``control(t) -> ctrl`` evaluated at the start of each step; None keeps ctrl.
+          on_step: called with ``data`` after each step.
+        Raises:
+          SimulationError: NaN/Inf state or a MuJoCo warning (checked after the run).
+        """
+        d = float(duration)
+        if not (math.isfinite(d) and d >= 0):
+            raise ValueError(f"duration must be finite and >= 0 s, got {duration!r}")
+        for _ in range(int(round(d / self.dt))):
+            self.step(None if control is None else control(self.data.time))
+            if on_step is not None:
+                on_step(self.data)
+        check_warnings(self.data)
+
+    def step(self, ctrl=None) -> None:  # pragma: no cover - defined by subclasses
+        raise NotImplementedError
+
+
+class ImplicitStepper(_Runner):
+    """Semi-implicit Euler step, implicit in the granular force and the joint servos.
+
+    Args:
+      model, data: the compiled model and its data (``data`` is advanced in place).
+      granular: the :class:`~sandfish.granular.GranularForce` of ``model``.
+      dt: timestep, s (default :data:`DEFAULT_DT`); ``model.opt.timestep`` is not used.
+
+    After :meth:`step`, ``data.qpos``/``qvel``/``time`` hold the new state; derived quantities
+    (``xpos``, ``cvel``) are refreshed by the next step's ``mj_forward`` (call
+    :meth:`refresh` to read them in between). ``last_forces`` holds the generalised granular
+    force (nv,) used in the latest step, computed from that step's starting state.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, granular: GranularForce,
+                 dt: float = DEFAULT_DT):
+        if granular.model is not model:
+            raise ValueError("granular was built for another model")
+        self.model, self.data, self.granular = model, data, granular
+        self.dt = _check_dt(dt)
+        self.servos = Servos(model)
+        self._mass = np.zeros((model.nv, model.nv))
+        self.last_forces = np.zeros(model.nv)
+        self.steps = 0
+
+    def refresh(self) -> None:
+        """Recompute ``data``'s derived quantities from its current state (``mj_forward``)."""
+        mujoco.mj_forward(self.model, self.data)
+
+    def step(self, ctrl=None) -> None:
+        """One step of ``dt`` with ``ctrl`` (nu,) (None keeps ``data.ctrl``)."""
+        m, d, dt = self.model, self.data, self.dt
+        self._set_ctrl(ctrl)
+        mujoco.mj_forward(m, d)
+        if d.nefc:
+            raise SimulationError(
+                f"{d.nefc} constraint rows active at t = {d.time:.6g} s: the implicit step has "
+                "no contacts or limits (disable contact, drop joint limits)")
+        q_granular, k_granular = self.granular.generalized(d)
+        kp, kv = self.servos.gains(d)
+        mujoco.mj_fullM(m, d, self._mass)
+        a = self._mass + dt * k_granular
+        a[np.diag_indices_from(a)] += dt * kv + dt * dt * kp
+        rhs = dt * (d.qfrc_smooth + q_granular) - dt * dt * kp * d.qvel
+        dv = np.linalg.solve(a, rhs)
+        d.qacc[:] = dv / dt
+        d.qvel[:] += dv
+        mujoco.mj_integratePos(m, d.qpos, d.qvel, dt)
+        d.time += dt
+        self.last_forces = q_granular
+        self.steps += 1
+        _check_finite(d, self.steps)
+
+
+@contextlib.contextmanager
+def granular_callback(granular: GranularForce):
+    """Install the granular force as MuJoCo's ``mjcb_passive`` for the ``with`` block.
+
+    The callback is process-global: it fires for every model stepped in the process (it acts
+    only on ``granular.model`` and leaves others untouched) and once per physics step, also
+    inside dm_control's multi-substep ``physics.step``. It adds the generalised granular force
+    to ``qfrc_passive`` from the current step's state. It is always removed on exit, also when
+    the block raises. Refuses to replace another installed callback.
+    """
+    model = granular.model
+    if mujoco.get_mjcb_passive() is not None:
+        raise RuntimeError("a mjcb_passive callback is already installed; refusing to replace it")
+    off, flags = mujoco.mjtDisableBit, model.opt.disableflags
+    if (flags & off.mjDSBL_SPRING) and (flags & off.mjDSBL_DAMPER):
+        raise ValueError("model disables both springs and dampers: MuJoCo then skips passive "
+                         "callbacks, so the granular force would silently vanish")
+    address = model._address
+
+    def passive(m, d):
+        if m._address == address:
+            d.qfrc_passive[:] += granular.generalized(d, stiffness=False)[0]
+
+    mujoco.set_mjcb_passive(passive)
+    try:
+        yield passive
+    finally:
+        mujoco.set_mjcb_passive(None)
+
+
+class ExplicitStepper(_Runner):
+    """Reference path: granular force via ``mjcb_passive`` and MuJoCo's own ``mj_step``.
+
+    Uses the model's integrator with timestep ``dt`` (set on ``model.opt.timestep`` during
+    each call, restored after). Stable only at tiny dt for the sandfish (about 4e-6 s); it is
+    what the implicit step is checked against.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, granular: GranularForce,
+                 dt: float):
+        if granular.model is not model:
+            raise ValueError("granular was built for another model")
+        self.model, self.data, self.granular = model, data, granular
+        self.dt = _check_dt(dt)
+        self.steps = 0
+
+    def step(self, ctrl=None) -> None:
+        self._set_ctrl(ctrl)
+        with self._installed():
+            mujoco.mj_step(self.model, self.data)
+        self.steps += 1
+        _check_finite(self.data, self.steps)
+        check_warnings(self.data)  # mj_step resets an unstable state: catch it at once
+
+    def run(self, duration, control=None, on_step=None) -> None:
+        with self._installed():
+            super().run(duration, control, on_step)
+
+    @contextlib.contextmanager
+    def _installed(self):
+        nested = mujoco.get_mjcb_passive() is not None and getattr(self, "_active", False)
+        if nested:
+            yield
+            return
+        saved = self.model.opt.timestep
+        self.model.opt.timestep = self.dt
+        self._active = True
+        try:
+            with granular_callback(self.granular):
+                yield
+        finally:
+            self._active = False
+            self.model.opt.timestep = saved
