@@ -1,0 +1,141 @@
+"""``BodySpec``: a body's geometry, masses and servos in SI, from which its MJCF is written.
+
+The granular force, the inertia-free RFT swimmer and the environments read a body from here
+rather than from the compiled model. Arc positions are measured from the snout tip along the
+straight body; segment 0 is the head.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+__all__ = ["ServoSpec", "BodySpec", "check_positive", "check_segments", "ROOTS"]
+
+ROOTS = ("planar", "free")
+
+
+def _frozen(values) -> np.ndarray:
+    arr = np.array(values, dtype=float)
+    arr.flags.writeable = False
+    return arr
+
+
+def check_positive(name: str, value, high: float = math.inf, allow_zero: bool = False) -> float:
+    """``value`` as a float; ValueError naming ``name`` and the range unless finite and in it."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number, got {value!r}") from None
+    low_ok = v >= 0.0 if allow_zero else v > 0.0
+    if not (math.isfinite(v) and low_ok and v <= high):
+        lo = "[0" if allow_zero else "(0"
+        raise ValueError(f"{name} must lie in {lo}, {high:g}], got {value!r}")
+    return v
+
+
+def check_segments(n_segments, low: int = 2, high: int = 500) -> int:
+    if isinstance(n_segments, bool) or not isinstance(n_segments, (int, np.integer)) \
+            or not low <= n_segments <= high:
+        raise ValueError(f"n_segments must be an integer in [{low}, {high}], got {n_segments!r}")
+    return int(n_segments)
+
+
+@dataclasses.dataclass(frozen=True)
+class ServoSpec:
+    """The position servo on every joint.
+
+    Attributes:
+      kp: position gain, N m/rad.
+      kv: velocity gain (damping), N m s/rad.
+      ctrl_range: largest commanded angle magnitude, rad (ctrlrange and joint range).
+      torque_limit: largest torque magnitude, N m, or None for unlimited (forcerange).
+      speed_limit: rated no-load speed, rad/s, or None. MuJoCo's position actuator cannot cap
+        speed; :func:`sandfish.models.check_gait_speed` checks a gait against it.
+    """
+
+    kp: float
+    kv: float
+    ctrl_range: float
+    torque_limit: float | None = None
+    speed_limit: float | None = None
+
+    @property
+    def time_constant(self) -> float:
+        """kv / kp, s: the first-order lag of the servo on a light segment."""
+        return self.kv / self.kp
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class BodySpec:
+    """Geometry and masses of a segmented body, SI units, segments numbered from the head.
+
+    Attributes:
+      name: "sandfish" or "robot" (the MJCF model name).
+      shape: "uniform", "tapered" (sandfish) or "box" (robot).
+      root: "planar" (slides x, y and hinge about z) or "free".
+      n_segments: N.
+      segment_lengths, widths, heights, masses: shape (N,), m and kg. A segment is a box
+        length x width x height.
+      head_drag: factor on the force of leading faces (1 flat, 0.3 tapered; section 4.1).
+      servo: the servo on each of the N - 1 joints.
+      burial_depth: depth of the body's mid-plane below the bed surface in the exported scene, m.
+      bed_size: (x, y, z) extent of the scene's granular bed, m.
+      sources: one line per quantity saying where it comes from (for the README).
+    """
+
+    name: str
+    shape: str
+    root: str
+    n_segments: int
+    segment_lengths: np.ndarray
+    widths: np.ndarray
+    heights: np.ndarray
+    masses: np.ndarray
+    head_drag: float
+    servo: ServoSpec
+    burial_depth: float
+    bed_size: tuple[float, float, float]
+    sources: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        n = self.n_segments
+        for field in ("segment_lengths", "widths", "heights", "masses"):
+            arr = _frozen(getattr(self, field))
+            if arr.shape != (n,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+                raise ValueError(f"{field} must be {n} finite values > 0, got {arr!r}")
+            object.__setattr__(self, field, arr)
+        if self.root not in ROOTS:
+            raise ValueError(f"root must be one of {', '.join(ROOTS)}, got {self.root!r}")
+
+    @property
+    def length(self) -> float:
+        """Snout tip to tail tip, m."""
+        return float(np.sum(self.segment_lengths))
+
+    @property
+    def mass(self) -> float:
+        """Total mass, kg."""
+        return float(np.sum(self.masses))
+
+    @property
+    def segment_ends(self) -> np.ndarray:
+        """Arc positions of the N + 1 segment boundaries from the snout tip, m."""
+        return _frozen(np.concatenate([[0.0], np.cumsum(self.segment_lengths)]))
+
+    @property
+    def segment_centres(self) -> np.ndarray:
+        """Arc positions of the N segment centres from the snout tip, m."""
+        ends = self.segment_ends
+        return _frozen(0.5 * (ends[:-1] + ends[1:]))
+
+    @property
+    def joint_positions(self) -> np.ndarray:
+        """Arc positions of the N - 1 joints (the front end of each child segment), m."""
+        return _frozen(self.segment_ends[1:-1])
+
+    @property
+    def n_joints(self) -> int:
+        return self.n_segments - 1
