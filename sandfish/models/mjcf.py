@@ -66,7 +66,8 @@ def _defaults(root: ET.Element, spec: BodySpec) -> None:
         attrs["forcerange"] = _vec(-t, t)
     ET.SubElement(servo, "position", attrs)
     marker = ET.SubElement(top, "default", {"class": "marker"})
-    ET.SubElement(marker, "site", {"type": "sphere", "size": _num(0.15 * spec.heights.min())})
+    size = _num(0.15 * spec.segment_heights.min())
+    ET.SubElement(marker, "site", {"type": "sphere", "size": size})
 
 
 def _segment(parent: ET.Element, spec: BodySpec, i: int) -> ET.Element:
@@ -93,9 +94,9 @@ def _segment(parent: ET.Element, spec: BodySpec, i: int) -> ET.Element:
     else:
         ET.SubElement(body, "joint", {"name": f"joint_{i - 1}", "class": "spine",
                                       "pos": _vec(lengths[i] / 2.0, 0.0, 0.0)})
-    size = (lengths[i] / 2.0, spec.widths[i] / 2.0, spec.heights[i] / 2.0)
+    size = (lengths[i] / 2.0, spec.segment_widths[i] / 2.0, spec.segment_heights[i] / 2.0)
     geom = {"name": f"segment_{i}", "class": "granular", "size": _vec(*size),
-            "mass": _num(spec.masses[i])}
+            "mass": _num(spec.segment_masses[i])}
     if i == 0:
         geom["rgba"] = _COLOURS[spec.name][1]
     ET.SubElement(body, "geom", geom)

@@ -61,8 +61,9 @@ def robot_spec(n_segments: int | None = None, shape: str | None = None, root: st
         " deg: Hitec HSR-5980SG at 7.4 V (the paper's supply, section 4.2)",
     )
     return BodySpec(name="robot", shape="box", root=root, n_segments=n,
-                    segment_lengths=np.full(n, length / n), widths=np.full(n, width),
-                    heights=np.full(n, height), masses=np.full(n, mass / n), head_drag=drag,
+                    segment_lengths=np.full(n, length / n),
+                    segment_widths=np.full(n, width), segment_heights=np.full(n, height),
+                    segment_masses=np.full(n, mass / n), head_drag=drag,
                     servo=servo, burial_depth=C.ROBOT_BURIAL_DEPTH_TOP + height / 2.0,
                     bed_size=C.ROBOT_BED_SIZE, sources=sources)
 

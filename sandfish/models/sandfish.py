@@ -95,6 +95,7 @@ def sandfish_spec(n_segments: int | None = None, shape: str | None = None,
         "(section 4.1, figure 1e caption)",
     )
     return BodySpec(name="sandfish", shape=shape, root=root, n_segments=n,
-                    segment_lengths=seg_len, widths=widths, heights=heights, masses=masses,
+                    segment_lengths=seg_len, segment_widths=widths,
+                    segment_heights=heights, segment_masses=masses,
                     head_drag=drag, servo=servo, burial_depth=C.SANDFISH_BURIAL_DEPTH,
                     bed_size=C.SANDFISH_BED_SIZE, sources=sources)

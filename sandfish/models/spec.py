@@ -77,8 +77,8 @@ class BodySpec:
       shape: "uniform", "tapered" (sandfish) or "box" (robot).
       root: "planar" (slides x, y and hinge about z) or "free".
       n_segments: N.
-      segment_lengths, widths, heights, masses: shape (N,), m and kg. A segment is a box
-        length x width x height.
+      segment_lengths, segment_widths, segment_heights, segment_masses: shape (N,), m and kg.
+        A segment is a box length x width x height.
       head_drag: factor on the force of leading faces (1 flat, 0.3 tapered; section 4.1).
       servo: the servo on each of the N - 1 joints.
       burial_depth: depth of the body's mid-plane below the bed surface in the exported scene, m.
@@ -91,9 +91,9 @@ class BodySpec:
     root: str
     n_segments: int
     segment_lengths: np.ndarray
-    widths: np.ndarray
-    heights: np.ndarray
-    masses: np.ndarray
+    segment_widths: np.ndarray
+    segment_heights: np.ndarray
+    segment_masses: np.ndarray
     head_drag: float
     servo: ServoSpec
     burial_depth: float
@@ -102,7 +102,7 @@ class BodySpec:
 
     def __post_init__(self):
         n = self.n_segments
-        for field in ("segment_lengths", "widths", "heights", "masses"):
+        for field in ("segment_lengths", "segment_widths", "segment_heights", "segment_masses"):
             arr = _frozen(getattr(self, field))
             if arr.shape != (n,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
                 raise ValueError(f"{field} must be {n} finite values > 0, got {arr!r}")
@@ -118,7 +118,7 @@ class BodySpec:
     @property
     def mass(self) -> float:
         """Total mass, kg."""
-        return float(np.sum(self.masses))
+        return float(np.sum(self.segment_masses))
 
     @property
     def segment_ends(self) -> np.ndarray:
