@@ -27,6 +27,7 @@ import math
 from collections.abc import Callable
 
 import mujoco
+import numba as nb
 import numpy as np
 
 from sandfish.granular import GranularForce
@@ -120,9 +121,18 @@ class Servos:
         self.force_range = model.actuator_forcerange.copy()
         self.ctrl_limited = model.actuator_ctrllimited.astype(bool)
         self.ctrl_range = model.actuator_ctrlrange.copy()
+        # Without force limits the gains never change: compute them once.
+        self._fixed = None
+        if not np.any(self.force_limited):
+            kp, kv = self.base_kp.copy(), self.base_kv.copy()
+            np.add.at(kp, self.dofs, -self.bias[:, 1] * self.gear2)
+            np.add.at(kv, self.dofs, -self.bias[:, 2] * self.gear2)
+            self._fixed = (kp, kv)
 
     def gains(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(Kp, Kv) per dof at ``data``'s state (after ``mj_forward``)."""
+        if self._fixed is not None:
+            return self._fixed
         kp = self.base_kp.copy()
         kv = self.base_kv.copy()
         if self.model.nu:
@@ -137,6 +147,17 @@ class Servos:
             np.add.at(kp, self.dofs, np.where(active, -self.bias[:, 1] * self.gear2, 0.0))
             np.add.at(kv, self.dofs, np.where(active, -self.bias[:, 2] * self.gear2, 0.0))
         return kp, kv
+
+
+@nb.njit(cache=True)
+def _implicit_velocity_change(mass, stiffness, kp, kv, force, qvel, dt):
+    """dv solving (M + dt (K + diag kv) + dt^2 diag kp) dv = dt f - dt^2 kp v."""
+    a = mass + dt * stiffness
+    rhs = np.empty(qvel.shape[0])
+    for i in range(qvel.shape[0]):
+        a[i, i] += dt * kv[i] + dt * dt * kp[i]
+        rhs[i] = dt * force[i] - dt * dt * kp[i] * qvel[i]
+    return np.linalg.solve(a, rhs)
 
 
 class _Runner:
@@ -211,6 +232,7 @@ class ImplicitStepper(_Runner):
         """One step of ``dt`` with ``ctrl`` (nu,) (None keeps ``data.ctrl``)."""
         m, d, dt = self.model, self.data, self.dt
         self._set_ctrl(ctrl)
+        _check_finite(d, self.steps)
         mujoco.mj_forward(m, d)
         if d.nefc:
             raise SimulationError(
@@ -219,15 +241,16 @@ class ImplicitStepper(_Runner):
         q_granular, k_granular = self.granular.generalized(d)
         kp, kv = self.servos.gains(d)
         mujoco.mj_fullM(m, d, self._mass)
-        a = self._mass + dt * k_granular
-        a[np.diag_indices_from(a)] += dt * kv + dt * dt * kp
-        rhs = dt * (d.qfrc_smooth + q_granular) - dt * dt * kp * d.qvel
-        dv = np.linalg.solve(a, rhs)
+        try:
+            dv = _implicit_velocity_change(self._mass, k_granular, kp, kv,
+                                           d.qfrc_smooth + q_granular, d.qvel, dt)
+        except np.linalg.LinAlgError as err:
+            raise SimulationError(f"implicit solve failed at t = {d.time:.6g} s: {err}") from err
         d.qacc[:] = dv / dt
         d.qvel[:] += dv
         mujoco.mj_integratePos(m, d.qpos, d.qvel, dt)
         d.time += dt
-        self.last_forces = q_granular
+        self.last_forces = q_granular.copy()
         self.steps += 1
         _check_finite(d, self.steps)
 

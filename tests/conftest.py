@@ -10,12 +10,15 @@ joints ``root_x``/``root_y``/``root_yaw`` (planar) or ``root`` (free), and the c
 from __future__ import annotations
 
 import dataclasses
+import os
 
-import mujoco
-import numpy as np
-import pytest
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless (as the Makefile): dm_control imports GL
 
-from sandfish.media import get_medium
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from sandfish.media import get_medium  # noqa: E402
 
 # Ref: table S1 (simulation column): 12 cm, 16 g, 1.6 cm maximum width; height = width (b).
 SANDFISH_LENGTH, SANDFISH_MASS, SANDFISH_WIDTH = 0.12, 0.016, 0.016
@@ -31,6 +34,7 @@ class Chain:
     """A test chain: its compiled model, segment sizes and servo gains."""
 
     model: mujoco.MjModel
+    xml: str
     lengths: np.ndarray
     widths: np.ndarray
     height: float
@@ -57,7 +61,7 @@ def chain_xml(body: str = "sandfish", n_segments: int = 50, shape: str = "unifor
         height = SANDFISH_WIDTH
         volume = lengths * widths * height
         masses = SANDFISH_MASS * volume / volume.sum()
-        kp = 1.0 if kp is None else kp
+        kp = 20.0 if kp is None else kp
         kv = 1e-3 if kv is None else kv
     elif body == "robot":
         n_segments = 7
@@ -101,7 +105,7 @@ def chain_xml(body: str = "sandfish", n_segments: int = 50, shape: str = "unifor
   <worldbody>{body_xml}</worldbody>
   <actuator>{motors}</actuator>
 </mujoco>"""
-    return Chain(mujoco.MjModel.from_xml_string(xml), lengths, widths, height, kp, kv)
+    return Chain(mujoco.MjModel.from_xml_string(xml), xml, lengths, widths, height, kp, kv)
 
 
 def eq41_targets(lengths: np.ndarray, t: float, amplitude_ratio: float = 0.22,
@@ -124,6 +128,13 @@ def start_on_gait(chain: Chain, data: mujoco.MjData, amplitude_ratio=0.22, frequ
     for i, b in enumerate(beta):
         jid = mujoco.mj_name2id(chain.model, mujoco.mjtObj.mjOBJ_JOINT, f"joint_{i}")
         data.qpos[chain.model.jnt_qposadr[jid]] = b
+    # Align the mean body axis with +x: the head segment points along the wave's tangent.
+    total = float(np.sum(chain.lengths))
+    s_head = total - 0.5 * chain.lengths[0]
+    yaw = np.arctan(2 * np.pi * amplitude_ratio * np.cos(2 * np.pi * s_head / total))
+    jid = mujoco.mj_name2id(chain.model, mujoco.mjtObj.mjOBJ_JOINT, "root_yaw")
+    if jid >= 0:
+        data.qpos[chain.model.jnt_qposadr[jid]] = yaw
     data.ctrl[:] = beta
     mujoco.mj_forward(chain.model, data)
 

@@ -1,38 +1,10 @@
-"""Granular resistive force on the segments of a MuJoCo body: the Python reference.
+"""`GranularForce`: the granular force on one model's segments, per physics step.
 
-Every physics step each segment geom ``segment_i`` (a box of class ``granular``, see
-docs/architecture.md) gets the rod-drag force of the medium from its own current state:
-
-* side law: ``psi`` = angle between the velocity at the geom centre and the geom's local x
-  axis, ``F_par(psi)`` along ``-sign(v.x) x``, ``F_perp(psi)`` against the velocity component
-  normal to the axis; both from :meth:`Medium.side_forces` times ``(2 hx * 2 hz) / rod.side_area``;
-* leading faces: the exposed front face ``(w_i - w_{i-1}) h`` (``w_{-1} = 0``) leads when
-  ``v.x > 0``, the exposed back face ``(w_i - w_{i+1}) h`` (``w_N = 0``) when ``v.x < 0``. A
-  leading face gets :meth:`Medium.cap_forces` (normal part along ``-sign(v.x) x``, shear part
-  against the lateral velocity) times ``area / rod.cap_area`` times the model's
-  ``sandfish_head_drag``, applied at the face centre (``+-hx`` along x from the geom centre);
-* depth: every force times the mean, over the geom's vertical extent, of
-  ``max(z_surface - z, 0) / medium.reference_depth`` (zero above the free surface);
-* regularisation: magnitudes times ``|v| / sqrt(|v|^2 + v_eps^2)``, so forces go smoothly to
-  zero at rest (speed independent for ``|v| >> v_eps``).
-
-Written without angles, the law is smooth away from ``v = 0`` and ``v.x = 0`` (where the
-leading face switches). With ``u = v.x``, ``w = v - u x``, ``m = |w|``, ``s = |v|``,
-``q = (s^2 + v_eps^2)^(-1/2)`` and the medium's eq. 20 constants, each surface's force is
-``F = -k (alpha x + beta w)``:
-
-  side: ``alpha = q (C_F u + C_L u|u| / (s + m))``,
-        ``beta = q C_S gamma s / sqrt(s^2 + gamma^2 m^2)``;
-  cap:  ``alpha = q C_S gamma u s / sqrt(s^2 + gamma^2 u^2)``,
-        ``beta = q (C_F + C_L m / (s + |u|))``,
-
-(the cap's ``F_perp(pi/2 - psi)`` and ``F_par(pi/2 - psi)`` of :meth:`Medium.cap_forces`), and
-its velocity Jacobian ``D = -dF/dv`` is analytic (:meth:`GranularForce.evaluate`). The stable
-step (:mod:`sandfish.stepper`) uses ``D`` to treat the force implicitly.
-
-Frames and units: world frame (z up), SI (N, m, m/s). All quantities read from ``MjData``
-must describe the current state: the stepper calls ``mj_forward`` first; :meth:`forces`
-refreshes kinematics itself.
+Built once per model (finds the ``segment_i`` box geoms by name, their side and exposed face
+areas, the head-drag factor, the dof ancestry for Jacobians); evaluated from ``MjData``'s
+current kinematics. :meth:`GranularForce.generalized` gives the generalised force and its
+stiffness for the implicit step (numba kernel, or the numpy reference); :meth:`forces` gives
+per-segment vectors for plots and tests. World frame, SI units.
 """
 
 from __future__ import annotations
@@ -43,14 +15,15 @@ import math
 import mujoco
 import numpy as np
 
-from sandfish.media import ForceFit, Medium, get_medium
+from sandfish.granular.law import cap_law, force_and_jacobian, safe_div, side_law
+from sandfish.media import Medium, get_medium
 
 __all__ = [
     "DEFAULT_V_EPS",
     "HEAD_DRAG_NUMERIC",
     "GranularForce",
     "SegmentForces",
-    "SurfaceLaw",
+    "BACKENDS",
     "forces",
 ]
 
@@ -64,95 +37,8 @@ HEAD_DRAG_NUMERIC = "sandfish_head_drag"
 
 _SEGMENT = "segment_{}"
 
-
-@dataclasses.dataclass(frozen=True)
-class SurfaceLaw:
-    """One surface's regularised law ``F = -k (alpha x + beta w)`` and its partials.
-
-    All arrays have one entry per force point. ``alpha_u``, ``alpha_m`` are the partials of
-    alpha by ``u`` and ``m``; ``m_beta_u``, ``m_beta_m`` are ``m`` times those of beta (finite
-    as ``m -> 0``).
-    """
-
-    alpha: np.ndarray
-    beta: np.ndarray
-    alpha_u: np.ndarray
-    alpha_m: np.ndarray
-    m_beta_u: np.ndarray
-    m_beta_m: np.ndarray
-
-
-def _safe_div(num, den):
-    """num / den, with 0 where den == 0 (the limits used at exactly zero speed)."""
-    out = np.zeros(np.broadcast(num, den).shape)
-    np.divide(num, den, out=out, where=den != 0)
-    return out
-
-
-def side_law(u, m, s, q, fit: ForceFit) -> SurfaceLaw:
-    """Regularised side law (eq. 20 on the rod's length) at axial ``u`` and lateral ``m`` speeds.
-
-    ``s = sqrt(u^2 + m^2)`` and ``q = 1 / sqrt(s^2 + v_eps^2)`` are passed in (m/s, s/m).
-    At ``s = 0`` the perpendicular coefficient takes its sideways (psi = pi/2) limit.
-    """
-    c_s, c_f, c_l, g = fit.c_s, fit.c_f, fit.c_l, fit.gamma
-    q3 = q**3
-    au = np.abs(u)
-    sm = s + m
-    p = c_f * u + c_l * u * au * _safe_div(1.0, sm)
-    p_u = c_f + c_l * au * (2.0 * _safe_div(1.0, sm) - u * u * _safe_div(1.0, s * sm * sm))
-    p_m = -c_l * u * au * _safe_div(1.0, s * sm)
-    alpha = q * p
-    alpha_u = -q3 * u * p + q * p_u
-    alpha_m = -q3 * m * p + q * p_m
-    r = np.sqrt(s * s + g * g * m * m)
-    b = np.where(s > 0, _safe_div(s, r), 1.0 / math.sqrt(1.0 + g * g))
-    sr3 = s * r**3
-    b_u = g * g * u * m * m * _safe_div(1.0, sr3)
-    m_b_m = -g * g * m * m * u * u * _safe_div(1.0, sr3)
-    k = c_s * g
-    beta = k * q * b
-    m_beta_u = k * m * (-q3 * u * b + q * b_u)
-    m_beta_m = k * (-q3 * m * m * b + q * m_b_m)
-    return SurfaceLaw(alpha, beta, alpha_u, alpha_m, m_beta_u, m_beta_m)
-
-
-def cap_law(u, m, s, q, fit: ForceFit) -> SurfaceLaw:
-    """Regularised end-cap law (eq. 20 at pi/2 - psi) for a face normal to the axis."""
-    c_s, c_f, c_l, g = fit.c_s, fit.c_f, fit.c_l, fit.gamma
-    q3 = q**3
-    au = np.abs(u)
-    r = np.sqrt(s * s + g * g * u * u)
-    b = np.where(s > 0, _safe_div(s, r), 1.0 / math.sqrt(1.0 + g * g))
-    sr3 = s * r**3
-    b_u = -g * g * u * m * m * _safe_div(1.0, sr3)
-    b_m = g * g * m * u * u * _safe_div(1.0, sr3)
-    k = c_s * g
-    alpha = k * q * u * b
-    alpha_u = k * (-q3 * u * u * b + q * b + q * u * b_u)
-    alpha_m = k * (-q3 * m * u * b + q * u * b_m)
-    su = s + au
-    inv_su = _safe_div(1.0, su)
-    big_q = c_f + c_l * m * inv_su
-    q_u = -c_l * m * np.sign(u) * _safe_div(1.0, s * su)
-    q_m = c_l * (inv_su - m * m * _safe_div(1.0, s * su * su))
-    beta = q * big_q
-    m_beta_u = m * (-q3 * u * big_q + q * q_u)
-    m_beta_m = m * (-q3 * m * big_q + q * q_m)
-    return SurfaceLaw(alpha, beta, alpha_u, alpha_m, m_beta_u, m_beta_m)
-
-
-def _force_and_jacobian(law: SurfaceLaw, k, e, w, w_hat):
-    """World force -k (alpha e + beta w) and D = -dF/dv (3x3 per point) from a SurfaceLaw."""
-    kk = k[:, None]
-    force = -kk * (law.alpha[:, None] * e + law.beta[:, None] * w)
-    ee = e[:, :, None] * e[:, None, :]
-    d = (law.alpha_u[:, None, None] * ee
-         + law.alpha_m[:, None, None] * (e[:, :, None] * w_hat[:, None, :])
-         + law.beta[:, None, None] * (np.eye(3) - ee)
-         + law.m_beta_u[:, None, None] * (w_hat[:, :, None] * e[:, None, :])
-         + law.m_beta_m[:, None, None] * (w_hat[:, :, None] * w_hat[:, None, :]))
-    return force, kk[:, :, None] * d
+# "numba": compiled kernel (sandfish.granular.kernel); "numpy": the vectorised reference.
+BACKENDS = ("numba", "numpy")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -222,13 +108,19 @@ class GranularForce:
       v_eps: velocity regularisation, m/s (> 0).
       head_drag: cap-law factor of leading faces; ``None`` reads the model's
         ``<custom><numeric name="sandfish_head_drag">``, or 1 (flat head) if it has none.
+      backend: "numba" (compiled kernel, default) or "numpy" (the reference) for
+        :meth:`generalized`; both give the same numbers to round-off.
 
     Raises:
       ValueError: no segment geoms, a segment geom that is not a box, or bad parameters.
     """
 
     def __init__(self, model: mujoco.MjModel, medium: Medium | str, z_surface: float,
-                 v_eps: float = DEFAULT_V_EPS, head_drag: float | None = None):
+                 v_eps: float = DEFAULT_V_EPS, head_drag: float | None = None,
+                 backend: str = "numba"):
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        self.backend = backend
         self.model = model
         self.medium = get_medium(medium)
         z = float(z_surface)
@@ -269,6 +161,10 @@ class GranularForce:
                 a = model.body_parentid[a]
         self.dof_mask = ancestors[self.body_ids][:, model.dof_bodyid].astype(float)
         self.root_ids = model.body_rootid[self.body_ids].copy()
+        self._side_fit = np.array(self.medium.side.as_tuple())
+        self._cap_fit = np.array(self.medium.cap.as_tuple())
+        self._q = np.zeros(model.nv)
+        self._k = np.zeros((model.nv, model.nv))
 
     # --- construction helpers --------------------------------------------------------------
     @staticmethod
@@ -307,7 +203,7 @@ class GranularForce:
         ez = np.einsum("nj,nj->n", np.abs(rot[:, 2, :]), self.half_sizes)  # vertical half-extent
         top = self.z_surface - (centres[:, 2] + ez)  # depth of the highest point
         bottom = self.z_surface - (centres[:, 2] - ez)  # depth of the lowest point
-        partial = _safe_div(np.maximum(bottom, 0.0) ** 2, 2.0 * (bottom - top))
+        partial = safe_div(np.maximum(bottom, 0.0) ** 2, 2.0 * (bottom - top))
         mean = np.where(top >= 0, 0.5 * (top + bottom), np.where(bottom <= 0, 0.0, partial))
         return mean / self.medium.reference_depth
 
@@ -328,19 +224,19 @@ class GranularForce:
         w = v - u[:, None] * e
         m = np.sqrt(np.einsum("ni,ni->n", w, w))
         s = np.sqrt(u * u + m * m)
-        w_hat = w * _safe_div(1.0, m)[:, None]
+        w_hat = w * safe_div(1.0, m)[:, None]
         q = 1.0 / np.sqrt(s * s + self.v_eps**2)
         psi = np.arctan2(m, np.abs(u))
         depth = self._depth_factor(centres, rot)
 
         side = side_law(u, m, s, q, self.medium.side)
-        side_force, side_d = _force_and_jacobian(side, self.side_scale * depth, e, w, w_hat)
+        side_force, side_d = force_and_jacobian(side, self.side_scale * depth, e, w, w_hat)
 
         f = self.face_segment
         leading = np.sign(u[f]) == self.face_sign
         cap = cap_law(u[f], m[f], s[f], q[f], self.medium.cap)
         k_face = self.face_scale * depth[f] * leading
-        face_force, face_d = _force_and_jacobian(cap, k_face, e[f], w[f], w_hat[f])
+        face_force, face_d = force_and_jacobian(cap, k_face, e[f], w[f], w_hat[f])
         face_points = centres[f] + (self.face_sign * self.half_sizes[f, 0])[:, None] * e[f]
         return _Evaluation(v, psi, depth, side_force, side_d, face_force, face_d, leading,
                            face_points, centres)
@@ -362,7 +258,26 @@ class GranularForce:
 
         ``K = sum_i J_i^T D_i J_i`` over segment centres plus ``sum_f J_f^T D_f J_c(f)`` over
         faces (a cap force depends on its segment's centre velocity, acts at the face centre).
+        ``data`` must hold the current state's kinematics (after ``mj_forward`` or inside a
+        passive callback). With the numba backend the returned arrays are reused buffers:
+        copy them to keep them past the next call.
         """
+        if self.backend == "numba":
+            return self._generalized_numba(data, stiffness)
+        return self._generalized_numpy(data, stiffness)
+
+    def _generalized_numba(self, data, stiffness):
+        from sandfish.granular.kernel import generalized_kernel
+
+        generalized_kernel(
+            self.geom_ids, self.body_ids, self.root_ids, data.geom_xpos, data.geom_xmat,
+            data.cvel, data.subtree_com, data.cdof, self.dof_mask, self.half_sizes,
+            self.side_scale, self.face_segment, self.face_sign, self.face_scale,
+            self.z_surface, self.medium.reference_depth, self.v_eps, self._side_fit,
+            self._cap_fit, stiffness, self._q, self._k)
+        return self._q, (self._k if stiffness else None)
+
+    def _generalized_numpy(self, data, stiffness):
         ev = self.evaluate(data)
         seg = np.arange(self.n)
         jc = self.point_jacobians(data, ev.centres, seg)

@@ -1,0 +1,45 @@
+"""Granular resistive force on the segments of a MuJoCo body (the Python reference).
+
+Every physics step each segment geom ``segment_i`` (a box of class ``granular``, see
+docs/architecture.md) gets the rod-drag force of the medium from its own current state:
+
+* side law: ``psi`` = angle between the velocity at the geom centre and the geom's local x
+  axis; ``F_par(psi)`` along ``-sign(v.x) x``, ``F_perp(psi)`` against the velocity component
+  normal to the axis; both :meth:`Medium.side_forces` times ``(2 hx * 2 hz) / rod.side_area``;
+* leading faces: the exposed front face ``(w_i - w_{i-1}) h`` (``w_{-1} = 0``) leads when
+  ``v.x > 0``, the exposed back face ``(w_i - w_{i+1}) h`` (``w_N = 0``) when ``v.x < 0``. A
+  leading face gets :meth:`Medium.cap_forces` (normal part along ``-sign(v.x) x``, shear part
+  against the lateral velocity) times ``area / rod.cap_area`` times the model's
+  ``sandfish_head_drag``, applied at the face centre (``+-hx`` along x from the geom centre);
+* depth: every force times the mean, over the geom's vertical extent, of
+  ``max(z_surface - z, 0) / medium.reference_depth`` (zero above the free surface);
+* regularisation: magnitudes times ``|v| / sqrt(|v|^2 + v_eps^2)``, so forces go smoothly to
+  zero at rest (speed independent for ``|v| >> v_eps``).
+
+Modules: :mod:`~sandfish.granular.law` (the law and its analytic ``D = -dF/dv``, numpy),
+:mod:`~sandfish.granular.force` (:class:`GranularForce`, :class:`SegmentForces`),
+:mod:`~sandfish.granular.kernel` (the compiled twin of the hot path). The stable step that
+uses ``D`` is :mod:`sandfish.stepper`. World frame (z up), SI units (N, m, m/s).
+"""
+
+from sandfish.granular.force import (
+    BACKENDS,
+    DEFAULT_V_EPS,
+    HEAD_DRAG_NUMERIC,
+    GranularForce,
+    SegmentForces,
+    forces,
+)
+from sandfish.granular.law import SurfaceLaw, cap_law, side_law
+
+__all__ = [
+    "BACKENDS",
+    "DEFAULT_V_EPS",
+    "HEAD_DRAG_NUMERIC",
+    "GranularForce",
+    "SegmentForces",
+    "SurfaceLaw",
+    "cap_law",
+    "forces",
+    "side_law",
+]

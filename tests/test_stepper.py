@@ -1,0 +1,218 @@
+"""The implicit step: stability, convergence, agreement with the explicit reference, checks."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+from conftest import chain_xml, eq41_targets, start_on_gait
+
+from sandfish.granular import DEFAULT_V_EPS, GranularForce
+from sandfish.media import get_medium, medium_names
+from sandfish.stepper import (
+    DEFAULT_DT,
+    ExplicitStepper,
+    ImplicitStepper,
+    Servos,
+    SimulationError,
+    check_warnings,
+    granular_callback,
+)
+
+A_OVER_LAMBDA = 0.22  # Ref: section 3, the animal's kinematics used for eta
+FREQ = {"sandfish": 2.0, "robot": 0.5}  # Hz. Ref: figure 7 caption (sandfish 2 Hz, robot 0.5 Hz)
+ROBOT_BURIAL = 0.04  # m from the robot's top. Ref: section 4.2
+
+
+def _setup(body="sandfish", shape="uniform", root="planar", medium="glass-3mm-lp",
+           v_eps=DEFAULT_V_EPS, n=50):
+    chain = chain_xml(body, n, shape, root)
+    data = mujoco.MjData(chain.model)
+    start_on_gait(chain, data, A_OVER_LAMBDA, FREQ[body])
+    if body == "robot":
+        z_surface = chain.height / 2 + ROBOT_BURIAL
+    else:
+        z_surface = get_medium(medium).reference_depth
+    granular = GranularForce(chain.model, medium, z_surface, v_eps)
+    return chain, data, granular
+
+
+def _gait(chain, body):
+    return lambda t: eq41_targets(chain.lengths, t, A_OVER_LAMBDA, FREQ[body])
+
+
+def _displacement(stepper_cls, duration, dt=DEFAULT_DT, body="sandfish", **kw):
+    chain, data, granular = _setup(body, **kw)
+    start = data.subtree_com[1].copy()
+    stepper = stepper_cls(chain.model, data, granular, dt)
+    stepper.run(duration, _gait(chain, body))
+    mujoco.mj_forward(chain.model, data)
+    return data.subtree_com[1] - start, data
+
+
+@pytest.mark.parametrize("medium", medium_names())
+@pytest.mark.parametrize("body,shape", [("sandfish", "uniform"), ("sandfish", "tapered"),
+                                        ("robot", "uniform")])
+def test_default_dt_is_stable_for_every_body_and_medium(body, shape, medium):
+    assert DEFAULT_DT >= 1e-4
+    cycle = 1.0 / FREQ[body]
+    disp, data = _displacement(ImplicitStepper, 0.5 * cycle, body=body, shape=shape,
+                               medium=medium)
+    assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
+    check_warnings(data)
+    assert disp[0] > 0  # it swims forward along +x
+
+
+def test_free_root_is_stable_at_default_dt():
+    disp, data = _displacement(ImplicitStepper, 0.1, shape="tapered", root="free")
+    assert np.all(np.isfinite(data.qvel)) and disp[0] > 0
+
+
+def test_halving_dt_changes_the_cycle_displacement_by_under_one_percent():
+    one, _ = _displacement(ImplicitStepper, 0.5)  # one cycle at 2 Hz
+    half, _ = _displacement(ImplicitStepper, 0.5, dt=DEFAULT_DT / 2)
+    # The issue's convergence criterion: < 1 % (the step is first order; measured ~0.1 %).
+    assert np.linalg.norm(one - half) < 0.01 * np.linalg.norm(half)
+
+
+def test_halving_v_eps_changes_the_cycle_displacement_by_under_one_percent():
+    one, _ = _displacement(ImplicitStepper, 0.5)
+    half, _ = _displacement(ImplicitStepper, 0.5, v_eps=DEFAULT_V_EPS / 2)
+    # The issue's criterion for the regularisation: < 1 %.
+    assert np.linalg.norm(one - half) < 0.01 * np.linalg.norm(half)
+
+
+def test_implicit_matches_explicit_reference_at_tiny_dt():
+    """Explicit mj_step + passive callback at dt = 2e-6 (stable there) is the reference."""
+    duration = 0.02  # s: 10 000 explicit steps
+    reference, ref_data = _displacement(ExplicitStepper, duration, dt=2e-6)
+    implicit, imp_data = _displacement(ImplicitStepper, duration)
+    # First-order step: measured 0.3 % at dt = 1e-4 (0.08 % at 2.5e-5); 1 % bounds it.
+    assert np.linalg.norm(implicit - reference) < 0.01 * np.linalg.norm(reference)
+    # Joint angles within 1e-3 rad (measured 5e-4) of the reference's, out of ~0.17 rad.
+    assert np.max(np.abs(imp_data.qpos - ref_data.qpos)) < 1e-3
+
+
+def test_explicit_step_blows_up_at_1e_4_and_leaves_no_callback():
+    with pytest.raises(SimulationError):
+        _displacement(ExplicitStepper, 0.01, dt=1e-4)
+    assert mujoco.get_mjcb_passive() is None
+
+
+def test_mujoco_warning_raises():
+    chain, data, granular = _setup()
+    data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number = 1
+    with pytest.raises(SimulationError, match="BADQACC"):
+        ImplicitStepper(chain.model, data, granular).run(0.001)
+
+
+def test_nan_state_raises_at_once():
+    chain, data, granular = _setup()
+    data.qvel[0] = np.nan
+    stepper = ImplicitStepper(chain.model, data, granular)
+    with pytest.raises(SimulationError, match="NaN"):
+        stepper.step()
+    assert stepper.steps == 0  # refused before stepping
+
+
+def test_forces_are_those_of_the_current_state_no_one_step_lag():
+    chain, data, granular = _setup(shape="tapered")
+    stepper = ImplicitStepper(chain.model, data, granular)
+    stepper.run(0.01, _gait(chain, "sandfish"))
+    # Rebuild the state on a fresh MjData: the force the next step applies must be the force
+    # of exactly this (post-step) state.
+    fresh = mujoco.MjData(chain.model)
+    fresh.qpos[:] = data.qpos
+    fresh.qvel[:] = data.qvel
+    fresh.ctrl[:] = data.ctrl
+    mujoco.mj_forward(chain.model, fresh)
+    expected = granular.generalized(fresh, stiffness=False)[0].copy()
+    stepper.step()
+    np.testing.assert_array_equal(stepper.last_forces, expected)
+
+
+def test_callback_uses_current_state_on_every_dm_control_substep():
+    from dm_control import mujoco as dm_mujoco
+
+    chain = chain_xml("sandfish", 10, "uniform", "planar")
+    physics = dm_mujoco.Physics.from_xml_string(chain.xml)
+    model, data = physics.model.ptr, physics.data.ptr
+    data.qvel[:] = np.random.default_rng(8).normal(scale=0.1, size=model.nv)
+    model.opt.timestep = 2e-6
+    granular = GranularForce(model, "glass-3mm-lp", 0.076)
+    seen = []
+    with granular_callback(granular) as passive:
+        def recording(m, d):
+            seen.append((d.qpos.copy(), d.qvel.copy(), d.qfrc_passive.copy()))
+            passive(m, d)
+            seen[-1] = seen[-1] + (d.qfrc_passive.copy(),)
+        mujoco.set_mjcb_passive(recording)
+        physics.step(nstep=5)
+    assert mujoco.get_mjcb_passive() is None
+    assert len(seen) == 5  # once per substep, not once per dm_control step
+    for qpos, qvel, before, after in seen:
+        fresh = mujoco.MjData(model)
+        fresh.qpos[:], fresh.qvel[:] = qpos, qvel
+        mujoco.mj_forward(model, fresh)
+        expected = granular.generalized(fresh, stiffness=False)[0]
+        np.testing.assert_allclose(after - before, expected, rtol=1e-12, atol=1e-15)
+
+
+def test_callback_is_cleared_when_the_block_raises_and_refuses_to_stack(sandfish_chain):
+    granular = GranularForce(sandfish_chain.model, "glass-3mm-lp", 0.076)
+    with pytest.raises(KeyError, match="inside the block"):
+        with granular_callback(granular):
+            assert mujoco.get_mjcb_passive() is not None
+            with pytest.raises(RuntimeError, match="already installed"):
+                with granular_callback(granular):
+                    pass
+            raise KeyError("inside the block")
+    assert mujoco.get_mjcb_passive() is None
+
+
+def test_servo_tracking_error_under_granular_load_is_bounded():
+    chain, data, granular = _setup()
+    gait = _gait(chain, "sandfish")
+    errors = []
+    stepper = ImplicitStepper(chain.model, data, granular)
+    stepper.run(0.5, gait, lambda d: errors.append(np.max(np.abs(d.qpos[3:] - gait(d.time)))))
+    amplitude = np.max(np.abs(eq41_targets(chain.lengths, 0.0, A_OVER_LAMBDA, 2.0)))
+    # Test chain's servo kp = 20 N m/rad: measured max error ~2 % of the joint amplitude;
+    # 5 % keeps the gait the one the paper prescribes (its robot shows up to 30 % deviation).
+    assert max(errors) < 0.05 * amplitude
+
+
+def test_saturated_servo_contributes_no_stiffness():
+    chain = chain_xml("sandfish", 4, "uniform", "planar")
+    model = chain.model
+    model.actuator_forcelimited[:] = 1
+    model.actuator_forcerange[:] = [-1e-3, 1e-3]
+    data = mujoco.MjData(model)
+    data.ctrl[:] = [1.0, 0.0, 0.0]  # motor_0 asks for 20 N m: saturated; the others at rest
+    mujoco.mj_forward(model, data)
+    kp, kv = Servos(model).gains(data)
+    dofs = [model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"joint_{i}")]
+            for i in range(3)]
+    assert kp[dofs[0]] == 0.0 and kv[dofs[0]] == 0.0
+    np.testing.assert_allclose(kp[dofs[1:]], chain.kp)
+    np.testing.assert_allclose(kv[dofs[1:]], chain.kv)
+
+
+@pytest.mark.parametrize("dt", [0.0, -1e-4, float("nan"), 0.1])
+def test_bad_dt_raises_naming_it(sandfish_chain, dt):
+    data = mujoco.MjData(sandfish_chain.model)
+    granular = GranularForce(sandfish_chain.model, "glass-3mm-lp", 0.076)
+    with pytest.raises(ValueError, match="dt"):
+        ImplicitStepper(sandfish_chain.model, data, granular, dt)
+
+
+def test_bad_ctrl_and_foreign_granular_raise(sandfish_chain, robot_chain):
+    data = mujoco.MjData(sandfish_chain.model)
+    granular = GranularForce(sandfish_chain.model, "glass-3mm-lp", 0.076)
+    stepper = ImplicitStepper(sandfish_chain.model, data, granular)
+    with pytest.raises(ValueError, match="ctrl"):
+        stepper.step(np.zeros(3))
+    with pytest.raises(ValueError, match="another model"):
+        ImplicitStepper(robot_chain.model, mujoco.MjData(robot_chain.model), granular)
+    with pytest.raises(ValueError, match="duration"):
+        stepper.run(-1.0)
