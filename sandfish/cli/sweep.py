@@ -1,0 +1,49 @@
+"""``sandfish sweep CONFIG.toml``: run a declarative sweep, resumable, on a pool or a cluster."""
+
+from __future__ import annotations
+
+import sys
+
+from sandfish.experiments.executors import EXECUTORS
+
+DEFAULT_STORE = "results/store"
+
+
+def add_executor_args(p) -> None:
+    """The options every sweep-running command shares."""
+    p.add_argument("--executor", default="process", choices=EXECUTORS,
+                   help="process pool (default, one worker per core), dask, or serial")
+    p.add_argument("--workers", type=int, default=None,
+                   help="process / local Dask workers (default: one per core)")
+    p.add_argument("--scheduler", default=None,
+                   help="Dask scheduler address (tcp://host:8786); without it, a local cluster")
+    p.add_argument("--store", default=DEFAULT_STORE,
+                   help=f"folder of finished points, reused on rerun (default {DEFAULT_STORE})")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("sweep", help="run a sweep config (TOML): grids of points")
+    p.add_argument("config", help="sweep config, TOML ([base] kind = ..., [grid] ...)")
+    p.add_argument("--out", default="results", help="folder for the table and sidecar")
+    p.add_argument("--format", default="csv", choices=("csv", "parquet"))
+    add_executor_args(p)
+    p.set_defaults(func=_sweep)
+
+
+def _sweep(args) -> int:
+    from sandfish.experiments.config import load_config
+    from sandfish.experiments.executors import open_executor
+    from sandfish.experiments.runner import KindUnavailable, run_sweep
+
+    config = load_config(args.config)  # every error is found here, before any work
+    with open_executor(args.executor, workers=args.workers, scheduler=args.scheduler) as ex:
+        try:
+            res = run_sweep(config, args.store, executor=ex, out=args.out, fmt=args.format,
+                            progress=not args.no_progress)
+        except (KindUnavailable, RuntimeError) as err:
+            print(f"sandfish sweep: error: {err}", file=sys.stderr)
+            return 1
+    print(f"{config.name}: {len(res.rows)} points ({res.computed} computed, {res.reused} from "
+          f"the store) in {res.wall_s:.1f} s; wrote {res.table} and {res.sidecar}")
+    return 0
