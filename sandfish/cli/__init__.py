@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-_COMMAND_MODULES = ("rft", "demo")
+_COMMAND_MODULES = ("rft", "demo", "sweep")
 
 
 class _OneLineParser(argparse.ArgumentParser):
