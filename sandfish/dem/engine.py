@@ -1,0 +1,324 @@
+"""The soft-sphere DEM system: particle state, a rigid box, an optional moving intruder.
+
+World frame, z up, SI units. Particles are spheres (radius, mass, moment of inertia 2/5 m r^2)
+that interact through the paper's contact law (see :mod:`sandfish.dem.kernels`), with rigid box
+walls and gravity. A particle with zero inverse mass is fixed (the "grain glued to a plate" of the
+table S1 restitution experiment).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+
+import numpy as np
+from tqdm import tqdm
+
+from sandfish.dem import kernels
+from sandfish.dem.presets import GRAVITY, DemPreset, get_preset
+from sandfish.io import atomic_path
+
+__all__ = ["Box", "Intruder", "DemSystem"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Box:
+    """Axis-aligned container [lo, hi] (m). ``walls``: rigid faces (x-, x+, y-, y+, z-, z+)."""
+
+    lo: tuple[float, float, float]
+    hi: tuple[float, float, float]
+    walls: tuple[bool, ...] = (True, True, True, True, True, False)
+
+    def __post_init__(self):
+        for a, (l, h) in enumerate(zip(self.lo, self.hi, strict=True)):
+            if not (math.isfinite(l) and math.isfinite(h) and h > l):
+                raise ValueError(f"box extent along axis {a} must be finite with hi > lo, "
+                                 f"got lo={l!r}, hi={h!r}")
+        if len(self.walls) != 6:
+            raise ValueError(f"walls must have 6 flags, got {len(self.walls)}")
+
+    @property
+    def size(self) -> np.ndarray:
+        return np.asarray(self.hi) - np.asarray(self.lo)
+
+
+@dataclasses.dataclass(frozen=True)
+class Intruder:
+    """A rigid body moved kinematically at constant velocity (its forces are measured).
+
+    Attributes:
+      shape: "box" (square rod) or "cylinder" (figure S1 validation rod).
+      half_extents: box: (half length along the rod axis, half width, half height), m;
+        cylinder: (half length, radius, radius), m.
+      center: centre at t = 0 of the drag (world, m).
+      yaw: angle (rad) of the rod axis from world +x, about +z. The rod's local y is horizontal,
+        local z is world up.
+      velocity: constant translational velocity (world, m/s).
+    """
+
+    shape: str
+    half_extents: tuple[float, float, float]
+    center: tuple[float, float, float]
+    yaw: float = 0.0
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        if self.shape not in ("box", "cylinder"):
+            raise ValueError(f"shape must be 'box' or 'cylinder', got {self.shape!r}")
+        if not all(h > 0 for h in self.half_extents):
+            raise ValueError(f"half_extents must be > 0 m, got {self.half_extents!r}")
+
+    @property
+    def shape_code(self) -> int:
+        return kernels.SHAPE_BOX if self.shape == "box" else kernels.SHAPE_CYLINDER
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """Rod-frame axes as columns: world = rotation @ local."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+    @property
+    def bounding_radius(self) -> float:
+        return float(np.linalg.norm(self.half_extents))
+
+    @property
+    def axis(self) -> np.ndarray:
+        return self.rotation[:, 0]
+
+
+class DemSystem:
+    """Spheres in a box under gravity, stepped by :func:`sandfish.dem.kernels.run`.
+
+    Args:
+      preset: a :class:`DemPreset` or its name (contact constants, dt).
+      positions: (N, 3) centres, m.
+      radii: (N,) radii, m.
+      box: the container.
+      fixed: optional (N,) bool, True for immobile particles.
+      friction, damping: False switches mu (all contacts) or G_n off (energy checks).
+      mu_pp: override of the particle friction (bed preparation), or None for the preset's.
+      gravity: magnitude (m/s^2) along world -z.
+      dt: time step (s), or None for the preset's.
+    """
+
+    def __init__(self, preset: str | DemPreset, positions, radii, box: Box, *, fixed=None,
+                 friction: bool = True, damping: bool = True, mu_pp: float | None = None,
+                 gravity: float = GRAVITY, dt: float | None = None):
+        self.preset = get_preset(preset)
+        pos = np.ascontiguousarray(positions, dtype=float)
+        rad = np.ascontiguousarray(radii, dtype=float)
+        if pos.ndim != 2 or pos.shape[1] != 3:
+            raise ValueError(f"positions must have shape (N, 3), got {pos.shape}")
+        if rad.shape != (pos.shape[0],):
+            raise ValueError(f"radii must have shape ({pos.shape[0]},), got {rad.shape}")
+        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(rad)) and np.all(rad > 0)):
+            raise ValueError("positions must be finite and radii finite and > 0 m")
+        self.dt = float(self.preset.dt if dt is None else dt)
+        if not (0.0 < self.dt <= 1e-3):
+            raise ValueError(f"dt must lie in (0, 1e-3] s, got {dt!r}")
+        if not (math.isfinite(gravity) and gravity >= 0.0):
+            raise ValueError(f"gravity must be finite and >= 0 m/s^2, got {gravity!r}")
+        g = self.preset.grains
+        self.box = box
+        self.pos = pos.copy()
+        self.rad = rad.copy()
+        self.vel = np.zeros_like(pos)
+        self.omg = np.zeros_like(pos)
+        self.frc = np.zeros_like(pos)
+        self.trq = np.zeros_like(pos)
+        mass = g.density * 4.0 / 3.0 * math.pi * rad**3
+        self.mass = mass
+        fixed = np.zeros(len(rad), bool) if fixed is None else np.asarray(fixed, bool)
+        self.inv_m = np.where(fixed, 0.0, 1.0 / mass)
+        self.inv_i = np.where(fixed, 0.0, 1.0 / (0.4 * mass * rad**2))
+        self.g = np.array([0.0, 0.0, -float(gravity)])
+        self.k = g.hardness
+        self.gn = g.damping if damping else 0.0
+        self.gt = self.preset.tangential_damping if friction else 0.0
+        mu = g.mu_pp if mu_pp is None else float(mu_pp)
+        if not (0.0 <= mu <= 10.0):
+            raise ValueError(f"mu_pp must lie in [0, 10], got {mu_pp!r}")
+        self.mu_pp = mu if friction else 0.0
+        self.mu_wall = self.preset.wall_friction if friction else 0.0
+        self.mu_bp = g.mu_bp if friction else 0.0
+        self.time = 0.0
+        self.steps = 0
+        self.intruder: Intruder | None = None
+        self.intruder_time = 0.0  # time since the intruder's reference position
+        self._forces_valid = False
+
+    # --- state ------------------------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return len(self.rad)
+
+    def _rod_args(self):
+        rod = self.intruder
+        if rod is None:
+            z3 = np.zeros(3)
+            return (False, 0, z3, np.eye(3), np.ones(3), 0.0, z3)
+        c = np.asarray(rod.center, float) + np.asarray(rod.velocity, float) * self.intruder_time
+        return (True, rod.shape_code, c, rod.rotation, np.asarray(rod.half_extents, float),
+                rod.bounding_radius, np.asarray(rod.velocity, float))
+
+    def intruder_center(self) -> np.ndarray | None:
+        """Current centre (m, world) of the intruder, or None."""
+        return None if self.intruder is None else self._rod_args()[2]
+
+    def set_intruder(self, intruder: Intruder | None):
+        self.intruder = intruder
+        self.intruder_time = 0.0
+        self._forces_valid = False
+
+    def overlaps_intruder(self) -> np.ndarray:
+        """(N,) bool: particles touching or inside the intruder (all False without one)."""
+        rod_on, shape, c, rot, half, bound, _ = self._rod_args()
+        if not rod_on:
+            return np.zeros(self.n, bool)
+        return kernels.intruder_overlap_mask(self.pos, self.rad, shape, c, rot, half, bound)
+
+    def remove_particles(self, mask):
+        """Delete the particles where ``mask`` is True (e.g. those overlapping a new intruder)."""
+        keep = ~np.asarray(mask, bool)
+        for name in ("pos", "rad", "vel", "omg", "frc", "trq", "mass", "inv_m", "inv_i"):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name)[keep]))
+        self._forces_valid = False
+
+    def _walls(self):
+        return np.array(self.box.walls, dtype=np.bool_)
+
+    def _refresh_forces(self):
+        lo, hi = np.asarray(self.box.lo, float), np.asarray(self.box.hi, float)
+        nstart, nidx = kernels.build_neighbor_list(self.pos, self.rad, lo, hi, self.preset.skin)
+        kernels.particle_forces(self.pos, self.vel, self.omg, self.rad, nstart, nidx, self.k,
+                                self.gn, self.gt, self.mu_pp, self.mu_wall, lo, hi,
+                                self._walls(), self.frc, self.trq)
+        rod_on, shape, c, rot, half, bound, v = self._rod_args()
+        if rod_on:
+            kernels.intruder_forces(self.pos, self.vel, self.omg, self.rad, shape, c, rot, half,
+                                    bound, v, self.k, self.gn, self.gt, self.mu_bp, self.frc,
+                                    self.trq, np.zeros((kernels.N_FACES, 3)))
+        self._forces_valid = True
+
+    # --- stepping ---------------------------------------------------------------------------
+    def step(self, nsteps: int, *, viscous: float = 0.0) -> np.ndarray:
+        """Advance ``nsteps`` time steps. Returns the intruder's per-face forces (6 x 3, N,
+        world frame; face order in :data:`sandfish.dem.kernels.N_FACES`) averaged over them."""
+        nsteps = int(nsteps)
+        if nsteps < 0:
+            raise ValueError(f"nsteps must be >= 0, got {nsteps}")
+        if not self._forces_valid:
+            self._refresh_forces()
+        face_sum = np.zeros((kernels.N_FACES, 3))
+        if nsteps == 0:
+            return face_sum
+        lo, hi = np.asarray(self.box.lo, float), np.asarray(self.box.hi, float)
+        rod_on, shape, c, rot, half, bound, v = self._rod_args()
+        kernels.run(self.pos, self.vel, self.omg, self.frc, self.trq, self.rad, self.inv_m,
+                    self.inv_i, self.g, self.dt, nsteps, self.k, self.gn, self.gt, self.mu_pp,
+                    self.mu_wall, lo, hi, self._walls(), self.preset.skin, rod_on, shape, c, rot,
+                    half, bound, v, self.mu_bp, face_sum, float(viscous))
+        if not np.all(np.isfinite(self.pos)):
+            raise FloatingPointError(
+                f"DEM state became non-finite after {self.steps + nsteps} steps "
+                f"(dt={self.dt} s too large for this preset?)")
+        self.steps += nsteps
+        self.time += nsteps * self.dt
+        if rod_on:
+            self.intruder_time += nsteps * self.dt
+        return face_sum / nsteps
+
+    def advance(self, duration: float, *, chunk: int = 500, progress: bool = False,
+                desc: str = "DEM", viscous: float = 0.0, callback=None) -> None:
+        """Advance by ``duration`` seconds in chunks of ``chunk`` steps (tqdm bar if asked).
+
+        ``callback(system, face_mean)`` is called after every chunk with the chunk's mean
+        intruder face forces.
+        """
+        total = int(round(duration / self.dt))
+        if total < 0:
+            raise ValueError(f"duration must be >= 0 s, got {duration!r}")
+        with tqdm(total=total, desc=desc, unit="step", disable=not progress,
+                  leave=False) as bar:
+            done = 0
+            while done < total:
+                m = min(chunk, total - done)
+                face = self.step(m, viscous=viscous)
+                done += m
+                bar.update(m)
+                if callback is not None:
+                    callback(self, face)
+
+    # --- diagnostics ------------------------------------------------------------------------
+    def _contact_state(self):
+        lo, hi = np.asarray(self.box.lo, float), np.asarray(self.box.hi, float)
+        rod_on, shape, c, rot, half, bound, _ = self._rod_args()
+        return kernels.contact_energy_and_overlap(self.pos, self.rad, self.k, lo, hi,
+                                                  self._walls(), rod_on, shape, c, rot, half,
+                                                  bound)
+
+    def energy(self) -> dict:
+        """Energies (J): kinetic (translation + rotation), gravitational (m g z), elastic."""
+        mobile = self.inv_m > 0
+        m = self.mass[mobile]
+        kin = 0.5 * float(np.sum(m[:, None] * self.vel[mobile] ** 2))
+        inertia = 0.4 * m * self.rad[mobile] ** 2
+        rot = 0.5 * float(np.sum(inertia[:, None] * self.omg[mobile] ** 2))
+        grav = float(np.sum(m * (-self.g[2]) * self.pos[mobile, 2]))
+        elastic, _ = self._contact_state()
+        return {"kinetic": kin + rot, "gravitational": grav, "elastic": float(elastic),
+                "total": kin + rot + grav + float(elastic)}
+
+    def overlaps(self) -> np.ndarray:
+        """Per particle, its largest overlap (m) with any grain, wall or the intruder."""
+        return self._contact_state()[1]
+
+    def kinetic_energy_per_grain(self) -> float:
+        mobile = self.inv_m > 0
+        return 0.5 * float(np.sum(self.mass[mobile, None] * self.vel[mobile] ** 2)) / max(
+            1, int(mobile.sum()))
+
+    # --- checkpoints ------------------------------------------------------------------------
+    _ARRAYS = ("pos", "rad", "vel", "omg", "frc", "trq", "mass", "inv_m", "inv_i", "g")
+
+    def save(self, path: str | os.PathLike, **meta) -> None:
+        """Write a checkpoint (npz, atomically); ``meta`` values must be numbers or strings."""
+        scalars = dict(time=self.time, steps=self.steps, dt=self.dt, k=self.k, gn=self.gn,
+                       gt=self.gt, mu_pp=self.mu_pp, mu_wall=self.mu_wall, mu_bp=self.mu_bp,
+                       intruder_time=self.intruder_time, forces_valid=self._forces_valid)
+        arrays = {name: getattr(self, name) for name in self._ARRAYS}
+        extra = {"box_lo": np.asarray(self.box.lo), "box_hi": np.asarray(self.box.hi),
+                 "box_walls": np.asarray(self.box.walls), "preset": np.asarray(self.preset.name)}
+        if self.intruder is not None:
+            r = self.intruder
+            extra.update(rod_shape=np.asarray(r.shape), rod_half=np.asarray(r.half_extents),
+                         rod_center=np.asarray(r.center), rod_yaw=np.asarray(r.yaw),
+                         rod_velocity=np.asarray(r.velocity))
+        meta_arrays = {f"meta_{k}": np.asarray(v) for k, v in meta.items()}
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, **arrays, **extra, **meta_arrays,
+                         **{f"s_{k}": np.asarray(v) for k, v in scalars.items()})
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> tuple[DemSystem, dict]:
+        """Read a checkpoint written by :meth:`save`. Returns (system, meta)."""
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+        box = Box(tuple(data["box_lo"]), tuple(data["box_hi"]),
+                  tuple(bool(w) for w in data["box_walls"]))
+        sys_ = cls(str(data["preset"]), data["pos"], data["rad"], box, dt=float(data["s_dt"]))
+        for name in cls._ARRAYS:
+            setattr(sys_, name, np.ascontiguousarray(data[name]))
+        for name in ("time", "k", "gn", "gt", "mu_pp", "mu_wall", "mu_bp", "intruder_time"):
+            setattr(sys_, name, float(data[f"s_{name}"]))
+        sys_.steps = int(data["s_steps"])
+        if "rod_shape" in data:
+            sys_.intruder = Intruder(str(data["rod_shape"]), tuple(data["rod_half"]),
+                                     tuple(data["rod_center"]), float(data["rod_yaw"]),
+                                     tuple(data["rod_velocity"]))
+        sys_._forces_valid = bool(data["s_forces_valid"])
+        meta = {k[5:]: data[k].item() for k in data if k.startswith("meta_")}
+        return sys_, meta

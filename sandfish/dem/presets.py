@@ -1,0 +1,89 @@
+"""DEM presets: the table S1 grains of :mod:`sandfish.media` plus the numerics only the DEM needs.
+
+The physical constants (diameters, density, k, G_n, mu_pp, mu_bp, restitution) are *not* typed
+in here: each preset holds the very :class:`sandfish.media.Grains` object the RFT media use.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from sandfish.media import GRAINS, Grains
+
+__all__ = ["DemPreset", "PRESETS", "get_preset", "preset_names"]
+
+GRAVITY = 9.81  # m/s^2, standard gravity (world -z)
+
+
+@dataclasses.dataclass(frozen=True)
+class DemPreset:
+    """A simulated granular medium: table S1 grains and DEM numerics.
+
+    Attributes:
+      grains: table S1 parameters (from :data:`sandfish.media.GRAINS`).
+      dt: time step, s. About a tenth of the Hertz contact time at the 0.48 m/s table S1 impact
+        (0.19 ms for 3 mm glass, 0.75 ms for 6 mm plastic).
+      tangential_damping: G_t, kg m^-1/2 s^-1, the slope of the viscous branch that regularises
+        Coulomb friction near zero slip: |F_t| = min(mu F_n, G_t delta^(1/2) |v_t|). Chosen as
+        large as the time step allows (G_t delta^(1/2) dt / m_eff stays below 1 for the overlaps
+        of a bed), so that friction reaches mu F_n at slip speeds of a few mm/s.
+      skin: neighbour-list skin, m.
+      wall_friction: Coulomb coefficient between grains and the container walls (the paper does
+        not give one; we take mu_pp, the walls being lined with the same material).
+      prep: {"lp": (mu, viscous), "cp": (mu, viscous)}: the particle friction and global viscous
+        drag (1/s) used *only while a bed settles*, to reach the loosely (0.60) and closely
+        (0.62) packed volume fractions (our stand-in for the paper's air fluidisation; see
+        :mod:`sandfish.dem.bed`). Calibrated on 5,000-grain 3 mm beds.
+    """
+
+    grains: Grains
+    dt: float
+    tangential_damping: float
+    skin: float
+    prep: dict
+
+    @property
+    def name(self) -> str:
+        return self.grains.name
+
+    @property
+    def wall_friction(self) -> float:
+        return self.grains.mu_pp
+
+    def particle_mass(self, diameter: float) -> float:
+        """Mass (kg) of a grain of this diameter (m)."""
+        return self.grains.density * math.pi / 6.0 * diameter**3
+
+
+PRESETS: dict[str, DemPreset] = {
+    "glass-3mm": DemPreset(
+        grains=GRAINS["glass-3mm"],
+        dt=2e-5,
+        tangential_damping=150.0,
+        skin=0.3e-3,
+        prep={"lp": (1.0, 0.0), "cp": (0.15, 0.0)},
+    ),
+    "plastic-6mm": DemPreset(
+        grains=GRAINS["plastic-6mm"],
+        dt=7e-5,
+        tangential_damping=50.0,
+        skin=0.6e-3,
+        prep={"lp": (1.0, 0.0), "cp": (0.15, 0.0)},
+    ),
+}
+
+
+def preset_names() -> tuple[str, ...]:
+    return tuple(PRESETS)
+
+
+def get_preset(preset: str | DemPreset) -> DemPreset:
+    """Return a preset by name (or the preset itself); ValueError naming the choices otherwise."""
+    if isinstance(preset, DemPreset):
+        return preset
+    try:
+        return PRESETS[preset]
+    except (KeyError, TypeError):
+        raise ValueError(
+            f"preset must be one of {', '.join(PRESETS)}, got {preset!r}") from None

@@ -1,0 +1,266 @@
+"""Rod drag: the square rod of section 3 dragged horizontally through a settled bed.
+
+Geometry (world frame, z up): the rod moves at constant speed along world +x; its axis is yawed
+by ``psi`` from +x, so ``psi`` is the angle between velocity and rod axis (figure 2). Its centre
+sits ``depth`` below the free surface. Grains that overlap the rod where it is placed are removed
+and the bed relaxes around the still rod for 10 ms before the drag starts.
+
+Forces are resolved as in figure 2 / eq. 20, as resistive magnitudes (positive against motion):
+
+- sides (the rod's four long faces): ``F_par`` along the rod axis, ``F_perp`` horizontal and
+  normal to it, on the side the velocity's normal component points to;
+- leading end cap: ``cap_perp`` normal to the cap face (along the axis), ``cap_par`` in the cap
+  plane (horizontal). At psi = 90 degrees neither cap leads; the mean of the two is reported.
+
+Time average: the mean over the second half of the travel (the first half is the transient of
+the rod starting up in a resting bed), from 4 ms chunk means, whose spread gives the standard
+error reported beside each mean.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from sandfish import media
+from sandfish.dem.bed import Bed, pour_bed
+from sandfish.dem.engine import DemSystem, Intruder
+from sandfish.dem.presets import get_preset
+from sandfish.io import write_text_atomic
+
+__all__ = ["DragConfig", "DragResult", "MODES", "drag_once", "rod_drag", "prepare_bed",
+           "write_csv", "read_csv", "CSV_COLUMNS"]
+
+CSV_COLUMNS = ("psi_deg", "depth_m", "speed_m_s", "side_perp_N", "side_par_N", "cap_perp_N",
+               "cap_par_N", "side_lift_N", "cap_lift_N", "side_perp_sem_N", "side_par_sem_N",
+               "cap_perp_sem_N", "cap_par_sem_N")
+
+
+@dataclasses.dataclass(frozen=True)
+class DragConfig:
+    """A rod-drag experiment. Lengths in m, speed in m/s, angles in degrees.
+
+    Attributes:
+      preset: DEM preset name.
+      packing: "lp" or "cp".
+      depth: depth of the rod's centre below the free surface.
+      speed: drag speed (the paper's forces are speed independent below 0.4 m/s).
+      travel: drag distance.
+      margin: clearance between the rod's swept region and the side walls.
+      fill_height: bed depth before the rod is placed.
+      angles_deg: the psi values.
+      shape: "box" (square rod, table S3) or "cylinder" (figure S1 validation rod).
+      rod: rod dimensions (``sandfish.media.ROD_3MM`` by default).
+      seed: bed seed.
+    """
+
+    preset: str = "glass-3mm"
+    packing: str = "lp"
+    depth: float = 0.025
+    speed: float = 0.2
+    travel: float = 0.02
+    margin: float = 0.012
+    fill_height: float = 0.045
+    angles_deg: tuple[float, ...] = (0.0, 30.0, 60.0, 90.0)
+    shape: str = "box"
+    rod: media.Rod = media.ROD_3MM
+    seed: int = 0
+
+    def __post_init__(self):
+        get_preset(self.preset)
+        checks = (("depth", self.depth, 0.0, 1.0), ("speed", self.speed, 1e-3, 0.4),
+                  ("travel", self.travel, 1e-3, 1.0), ("margin", self.margin, 0.0, 1.0),
+                  ("fill_height", self.fill_height, 0.01, 1.0))
+        for name, v, lo, hi in checks:
+            if not (math.isfinite(v) and lo < v <= hi):
+                raise ValueError(f"{name} must lie in ({lo}, {hi}], got {v!r}")
+        for a in self.angles_deg:
+            if not (math.isfinite(a) and 0.0 <= a <= 90.0):
+                raise ValueError(f"angles_deg must lie in [0, 90] degrees, got {a!r}")
+        if self.shape not in ("box", "cylinder"):
+            raise ValueError(f"shape must be 'box' or 'cylinder', got {self.shape!r}")
+        h2 = 0.5 * self.rod.height
+        if not (h2 < self.depth < self.fill_height - h2):
+            raise ValueError(
+                f"depth must keep the rod between the surface and the floor: {h2:.4g} < depth"
+                f" < {self.fill_height - h2:.4g} m for fill_height {self.fill_height} m, "
+                f"got {self.depth!r}")
+
+    @property
+    def footprint(self) -> tuple[float, float]:
+        """Box footprint (m): long enough along x for the travel at any psi, wide enough in y."""
+        ext = max(self.rod.length, self.rod.width)
+        return (2 * self.margin + self.travel + ext, 2 * self.margin + ext)
+
+    def half_extents(self) -> tuple[float, float, float]:
+        r = self.rod
+        if self.shape == "box":
+            return (0.5 * r.length, 0.5 * r.width, 0.5 * r.height)
+        return (0.5 * r.length, 0.5 * r.width, 0.5 * r.width)
+
+
+# Ref: section 3 (rod 1.6 x 1.6 x 4 cm), supplement figure S1 (depth 7.6 cm), table S1 (granular
+# volume 25 x 24 x 17 cm). "tiny" is for tests, "user" for a laptop, "paper" for a cluster.
+MODES: dict[str, DragConfig] = {
+    "tiny": DragConfig(),
+    "user": DragConfig(depth=0.04, speed=0.2, travel=0.04, margin=0.02, fill_height=0.07,
+                       angles_deg=(0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0)),
+    "paper": DragConfig(depth=media.REFERENCE_DEPTH_M, speed=0.1, travel=0.1, margin=0.05,
+                        fill_height=0.17, angles_deg=tuple(float(a) for a in range(0, 91, 10))),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class DragResult:
+    """Steady-state, time-averaged forces (N) for one drag; see the module docstring."""
+
+    psi_deg: float
+    depth_m: float
+    speed_m_s: float
+    side_perp_N: float
+    side_par_N: float
+    cap_perp_N: float
+    cap_par_N: float
+    side_lift_N: float
+    cap_lift_N: float
+    side_perp_sem_N: float
+    side_par_sem_N: float
+    cap_perp_sem_N: float
+    cap_par_sem_N: float
+
+    def row(self) -> list[float]:
+        return [getattr(self, c) for c in CSV_COLUMNS]
+
+
+def prepare_bed(cfg: DragConfig, progress: bool = False) -> Bed:
+    """Pour and settle the bed for ``cfg`` (see :func:`sandfish.dem.bed.pour_bed`)."""
+    return pour_bed(cfg.preset, cfg.footprint, cfg.fill_height, cfg.packing, seed=cfg.seed,
+                    progress=progress)
+
+
+def _resolve(face: np.ndarray, psi: float) -> np.ndarray:
+    """Per-chunk face forces (..., 6, 3) -> (side_perp, side_par, cap_perp, cap_par,
+    side_lift, cap_lift) resistive components (N)."""
+    axis = np.array([math.cos(psi), math.sin(psi), 0.0])
+    perp = np.array([math.sin(psi), -math.cos(psi), 0.0])
+    side = face[..., 2:6, :].sum(axis=-2)
+    if abs(math.cos(psi)) < 1e-9:
+        cap = 0.5 * (face[..., 0, :] + face[..., 1, :])
+    else:
+        cap = face[..., 0, :]
+    return np.stack([-(side @ perp), -(side @ axis), -(cap @ axis), -(cap @ perp),
+                     side[..., 2], cap[..., 2]], axis=-1)
+
+
+def drag_once(bed: Bed, cfg: DragConfig, psi_deg: float, depth: float | None = None,
+              speed: float | None = None, progress: bool = False) -> DragResult:
+    """Drag the rod once through a copy of ``bed`` at angle ``psi_deg`` (degrees)."""
+    depth = cfg.depth if depth is None else float(depth)
+    speed = cfg.speed if speed is None else float(speed)
+    cfg_checked = dataclasses.replace(cfg, depth=depth, speed=speed, angles_deg=(psi_deg,))
+    psi = math.radians(psi_deg)
+    system: DemSystem = copy.deepcopy(bed.system)
+    half = cfg.half_extents()
+    ext_x = abs(2 * half[0] * math.cos(psi)) + abs(2 * half[1] * math.sin(psi))
+    x0 = cfg.margin + 0.5 * ext_x
+    center = (x0, 0.5 * cfg.footprint[1], bed.surface_z - depth)
+    rod = Intruder(cfg_checked.shape, half, center, yaw=psi)
+    system.set_intruder(rod)
+    overlapping = system.overlaps_intruder()
+    system.remove_particles(overlapping)
+    system.set_intruder(rod)
+    system.advance(0.01)  # relax around the resting rod
+    system.set_intruder(dataclasses.replace(rod, velocity=(speed, 0.0, 0.0)))
+    chunk_steps = max(1, int(round(4e-3 / system.dt)))
+    means: list[np.ndarray] = []
+    system.advance(cfg.travel / speed, chunk=chunk_steps, progress=progress,
+                   desc=f"drag psi={psi_deg:g}", callback=lambda s, f: means.append(f.copy()))
+    series = _resolve(np.asarray(means), psi)
+    steady = series[len(series) // 2:]
+    mean = steady.mean(axis=0)
+    sem = steady.std(axis=0, ddof=1) / math.sqrt(max(1, len(steady) - 1)) if len(steady) > 1 \
+        else np.full(6, float("nan"))
+    return DragResult(float(psi_deg), depth, speed, *map(float, mean), *map(float, sem[:4]))
+
+
+def write_csv(path: str | os.PathLike, results: Sequence[DragResult], meta: dict) -> Path:
+    """Write results as CSV with ``# key: value`` header lines (atomically)."""
+    lines = [f"# {k}: {v}" for k, v in meta.items()]
+    lines.append(",".join(CSV_COLUMNS))
+    for r in results:
+        lines.append(",".join(f"{v:.6g}" for v in r.row()))
+    return write_text_atomic(path, "\n".join(lines) + "\n")
+
+
+def read_csv(path: str | os.PathLike) -> tuple[list[DragResult], dict]:
+    """Read a rod-drag CSV (ours or converted from LIGGGHTS). Returns (results, meta)."""
+    meta: dict = {}
+    rows: list[DragResult] = []
+    header = None
+    for line in Path(path).read_text().splitlines():
+        if not line.strip():
+            continue
+        if line.startswith("#"):
+            key, _, value = line[1:].partition(":")
+            meta[key.strip()] = value.strip()
+            continue
+        if header is None:
+            header = line.split(",")
+            if tuple(header) != CSV_COLUMNS:
+                raise ValueError(f"{path}: columns must be {','.join(CSV_COLUMNS)}, "
+                                 f"got {line!r}")
+            continue
+        vals = [float(v) for v in line.split(",")]
+        rows.append(DragResult(*vals))
+    if header is None:
+        raise ValueError(f"{path}: no CSV header line found")
+    return rows, meta
+
+
+def rod_drag(cfg: DragConfig, out: str | os.PathLike, *, progress: bool = True,
+             resume: bool = True) -> tuple[list[DragResult], dict]:
+    """Prepare the bed, drag the rod at every angle of ``cfg``, write the CSV to ``out``.
+
+    Checkpoints: the settled bed (``<out>.bed.npz``) and the rows finished so far (``out``
+    itself, rewritten atomically after every angle). With ``resume`` a rerun reuses both.
+    """
+    out = Path(out)
+    t0 = time.perf_counter()
+    bed_path = out.with_name(out.name + ".bed.npz")
+    done: dict[float, DragResult] = {}
+    if resume and out.exists():
+        rows, meta = read_csv(out)
+        done = {r.psi_deg: r for r in rows}
+    if resume and bed_path.exists():
+        system, m = DemSystem.load(bed_path)
+        bed = Bed(system, str(m["packing"]), float(m["volume_fraction"]),
+                  float(m["surface_z"]), float(m["settle_time"]))
+    else:
+        bed = prepare_bed(cfg, progress=progress)
+        bed.system.save(bed_path, packing=bed.packing, volume_fraction=bed.volume_fraction,
+                        surface_z=bed.surface_z, settle_time=bed.settle_time)
+    meta = {"preset": cfg.preset, "packing": cfg.packing, "shape": cfg.shape,
+            "grains": bed.system.n, "volume_fraction": f"{bed.volume_fraction:.4f}",
+            "surface_z_m": f"{bed.surface_z:.5f}", "footprint_m": "x".join(
+                f"{v:.4g}" for v in cfg.footprint), "fill_height_m": cfg.fill_height,
+            "depth_m": cfg.depth, "speed_m_s": cfg.speed, "travel_m": cfg.travel,
+            "dt_s": bed.system.dt, "rod_m": f"{cfg.rod.width}x{cfg.rod.height}x{cfg.rod.length}",
+            "engine": "sandfish.dem"}
+    results = [done[a] for a in cfg.angles_deg if a in done]
+    todo = [a for a in cfg.angles_deg if a not in done]
+    for psi in tqdm(todo, desc="angles", disable=not progress):
+        results.append(drag_once(bed, cfg, psi, progress=progress))
+        results.sort(key=lambda r: r.psi_deg)
+        meta["wall_time_s"] = f"{time.perf_counter() - t0:.1f}"
+        write_csv(out, results, meta)
+    if not todo:
+        write_csv(out, results, meta)
+    return results, meta
