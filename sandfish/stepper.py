@@ -173,6 +173,8 @@ class _Runner:
         c = np.asarray(ctrl, dtype=float)
         if c.shape != (self.model.nu,):
             raise ValueError(f"ctrl must have shape ({self.model.nu},), got {c.shape}")
+        if not np.all(np.isfinite(c)):
+            raise ValueError(f"ctrl must be finite, got {c!r}")
         self.data.ctrl[:] = c
 
     def run(self, duration: float, control: Control | None = None,

@@ -7,13 +7,13 @@ import math
 import mujoco
 import numpy as np
 import pytest
-from conftest import chain_xml, start_on_gait
+from conftest import make_body, start_on_gait
 
 from sandfish.granular import GranularForce, cap_law, forces, side_law
 from sandfish.granular.law import force_and_jacobian
 from sandfish.media import get_medium, medium_names
 
-Z_REF = get_medium("glass-3mm-lp").reference_depth  # body at z = 0: depth factor 1
+Z_REF = get_medium("glass-3mm-lp").reference_depth  # mid-plane at z = 0: depth factor 1
 
 
 def _law_force(law_fn, fit, v, e, v_eps):
@@ -65,10 +65,10 @@ def test_law_reproduces_medium_magnitudes():
     np.testing.assert_allclose(-f_cap[:, 1], shear * reg, rtol=1e-12)
 
 
-def _random_state(chain, seed, z=0.0):
-    m = chain.model
+def _random_state(body, seed, z=0.0):
+    m = body.model
     d = mujoco.MjData(m)
-    start_on_gait(chain, d)
+    start_on_gait(body, d)
     rng = np.random.default_rng(seed)
     d.qvel[:] = rng.normal(scale=0.3, size=m.nv)
     if m.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE:
@@ -79,7 +79,7 @@ def _random_state(chain, seed, z=0.0):
 
 @pytest.mark.parametrize("root", ["planar", "free"])
 def test_point_jacobians_match_mj_jac(root):
-    chain = chain_xml("sandfish", 12, "tapered", root)
+    chain = make_body("sandfish", 12, "tapered", root)
     d = _random_state(chain, 2, z=0.01)
     g = GranularForce(chain.model, "glass-3mm-lp", Z_REF)
     pts = d.geom_xpos[g.geom_ids] + np.array([0.001, -0.002, 0.003])
@@ -92,8 +92,8 @@ def test_point_jacobians_match_mj_jac(root):
 
 @pytest.mark.parametrize("shape,root", [("tapered", "free"), ("uniform", "planar")])
 def test_numba_kernel_matches_numpy_reference(shape, root):
-    chain = chain_xml("sandfish", 50, shape, root)
-    d = _random_state(chain, 3, z=0.07)  # free body straddling nothing: partly deep
+    chain = make_body("sandfish", 50, shape, root)
+    d = _random_state(chain, 3, z=0.07)  # free body: its top 2 mm stick out of the bed
     fast = GranularForce(chain.model, "glass-3mm-lp", Z_REF)
     ref = GranularForce(chain.model, "glass-3mm-lp", Z_REF, backend="numpy")
     q1, k1 = (a.copy() for a in fast.generalized(d))
@@ -105,7 +105,7 @@ def test_numba_kernel_matches_numpy_reference(shape, root):
 
 def test_stiffness_matches_finite_differences_of_generalized_force():
     """K = -dQ/dqvel of the whole model (Jacobians, faces, depth) against central differences."""
-    chain = chain_xml("sandfish", 20, "tapered", "planar")
+    chain = make_body("sandfish", 20, "tapered", "planar")
     m = chain.model
     d = _random_state(chain, 4)
     g = GranularForce(m, "glass-3mm-lp", Z_REF)
@@ -132,13 +132,13 @@ def _straight(chain, qvel_root):
     return d
 
 
-def test_sideways_drag_gives_perpendicular_force_only(sandfish_chain, lp):
+def test_sideways_drag_gives_perpendicular_force_only(sandfish_body, lp):
     speed = 0.1  # m/s along world y, body along x
-    d = _straight(sandfish_chain, [0.0, speed, 0.0])
-    sf = forces(sandfish_chain.model, d, lp, Z_REF)
+    d = _straight(sandfish_body, [0.0, speed, 0.0])
+    sf = forces(sandfish_body.model, d, lp, Z_REF)
     perp, _ = lp.side_forces(math.pi / 2)
     reg = speed / math.hypot(speed, 2e-3)
-    scale = sandfish_chain.lengths * sandfish_chain.height / lp.rod.side_area
+    scale = sandfish_body.spec.segment_lengths * sandfish_body.spec.segment_heights / lp.rod.side_area
     np.testing.assert_allclose(sf.force[:, 1], -perp * scale * reg, rtol=1e-12)
     assert np.all(sf.force[:, [0, 2]] == 0.0)
     assert not sf.front_leading.any() and not sf.back_leading.any()
@@ -146,18 +146,18 @@ def test_sideways_drag_gives_perpendicular_force_only(sandfish_chain, lp):
 
 
 @pytest.mark.parametrize("speed", [0.1, -0.1])
-def test_axial_drag_gives_parallel_force_and_the_leading_cap(sandfish_chain, lp, speed):
-    d = _straight(sandfish_chain, [speed, 0.0, 0.0])
-    sf = forces(sandfish_chain.model, d, lp, Z_REF)
+def test_axial_drag_gives_parallel_force_and_the_leading_cap(sandfish_body, lp, speed):
+    d = _straight(sandfish_body, [speed, 0.0, 0.0])
+    sf = forces(sandfish_body.model, d, lp, Z_REF)
     _, par = lp.side_forces(0.0)
     normal, _ = lp.cap_forces(0.0)
     reg = abs(speed) / math.hypot(speed, 2e-3)
-    scale = sandfish_chain.lengths * sandfish_chain.height / lp.rod.side_area
+    scale = sandfish_body.spec.segment_lengths * sandfish_body.spec.segment_heights / lp.rod.side_area
     np.testing.assert_allclose(sf.side[:, 0], -np.sign(speed) * par * scale * reg, rtol=1e-12)
     assert np.all(sf.force[:, 1:] == 0.0)
     lead = 0 if speed > 0 else -1  # head front face, or tail back face
-    cap_area = sandfish_chain.widths[lead] * sandfish_chain.height
-    expected = np.zeros(sandfish_chain.lengths.size)
+    cap_area = sandfish_body.spec.segment_widths[lead] * sandfish_body.spec.segment_heights[lead]
+    expected = np.zeros(sandfish_body.spec.n_segments)
     expected[lead] = -np.sign(speed) * normal * cap_area / lp.rod.cap_area * reg
     np.testing.assert_allclose(sf.cap[:, 0], expected, rtol=1e-12, atol=0)
     assert sf.front_leading.sum() == (speed > 0) and sf.back_leading.sum() == (speed < 0)
@@ -165,9 +165,9 @@ def test_axial_drag_gives_parallel_force_and_the_leading_cap(sandfish_chain, lp,
     assert np.all(sf.drag == (speed > 0)) and np.all(sf.thrust == (speed < 0))
 
 
-def test_mirrored_pose_gets_mirrored_forces(tapered_chain, lp):
-    m = tapered_chain.model
-    d = _random_state(tapered_chain, 5)
+def test_mirrored_pose_gets_mirrored_forces(tapered_body, lp):
+    m = tapered_body.model
+    d = _random_state(tapered_body, 5)
     mirror = mujoco.MjData(m)
     mirror.qpos[:] = d.qpos
     mirror.qvel[:] = d.qvel
@@ -183,9 +183,9 @@ def test_mirrored_pose_gets_mirrored_forces(tapered_chain, lp):
 
 
 def test_depth_scaling_linear_zero_above_and_partial(lp):
-    chain = chain_xml("sandfish", 5, "uniform", "free")
+    chain = make_body("sandfish", 5, "uniform", "free")
     m = chain.model
-    h = chain.height
+    h = chain.spec.segment_heights[0]
     z_surface = 0.05
 
     def x_force(z):
@@ -203,38 +203,38 @@ def test_depth_scaling_linear_zero_above_and_partial(lp):
     np.testing.assert_allclose(ratio, (h / 8) / 0.02, rtol=1e-12)
 
 
-def test_forces_on_fresh_data_use_current_state(sandfish_chain, lp):
+def test_forces_on_fresh_data_use_current_state(sandfish_body, lp):
     """No stale xmat: a fresh MjData (xmat all zero) gives the same forces as after mj_forward."""
-    d = _random_state(sandfish_chain, 6)
-    fresh = mujoco.MjData(sandfish_chain.model)
+    d = _random_state(sandfish_body, 6)
+    fresh = mujoco.MjData(sandfish_body.model)
     fresh.qpos[:] = d.qpos
     fresh.qvel[:] = d.qvel
-    a = forces(sandfish_chain.model, fresh, lp, Z_REF)
-    b = GranularForce(sandfish_chain.model, lp, Z_REF).forces(d, refresh=False)
+    a = forces(sandfish_body.model, fresh, lp, Z_REF)
+    b = GranularForce(sandfish_body.model, lp, Z_REF).forces(d, refresh=False)
     assert np.all(np.isfinite(a.force))
     np.testing.assert_array_equal(a.force, b.force)
 
 
-def test_regularised_force_vanishes_smoothly_at_rest(sandfish_chain, lp):
-    d = mujoco.MjData(sandfish_chain.model)
-    sf = forces(sandfish_chain.model, d, lp, Z_REF)
+def test_regularised_force_vanishes_smoothly_at_rest(sandfish_body, lp):
+    d = mujoco.MjData(sandfish_body.model)
+    sf = forces(sandfish_body.model, d, lp, Z_REF)
     assert np.all(sf.force == 0.0) and np.all(np.isfinite(sf.psi))
-    g = GranularForce(sandfish_chain.model, lp, Z_REF)
-    mujoco.mj_forward(sandfish_chain.model, d)
+    g = GranularForce(sandfish_body.model, lp, Z_REF)
+    mujoco.mj_forward(sandfish_body.model, d)
     q, k = g.generalized(d)
     assert np.all(q == 0.0) and np.all(np.isfinite(k)) and np.all(np.diag(k) >= 0)
 
 
-def test_thrust_and_drag_flags_follow_the_forward_component(tapered_chain, lp):
-    d = _random_state(tapered_chain, 7)
-    sf = forces(tapered_chain.model, d, lp, Z_REF)
+def test_thrust_and_drag_flags_follow_the_forward_component(tapered_body, lp):
+    d = _random_state(tapered_body, 7)
+    sf = forces(tapered_body.model, d, lp, Z_REF)
     assert np.array_equal(sf.thrust, sf.force[:, 0] > 0)
     assert np.array_equal(sf.drag, sf.force[:, 0] < 0)
     np.testing.assert_allclose(sf.force, sf.side + sf.cap)
 
 
 def test_head_drag_read_from_model_and_scales_caps(lp):
-    tapered = chain_xml("sandfish", 10, "tapered", "planar")
+    tapered = make_body("sandfish", 10, "tapered", "planar")
     assert GranularForce(tapered.model, lp, Z_REF).head_drag == pytest.approx(0.3)
     d = _straight(tapered, [0.1, 0.0, 0.0])
     full = GranularForce(tapered.model, lp, Z_REF, head_drag=1.0).forces(d)
@@ -243,7 +243,8 @@ def test_head_drag_read_from_model_and_scales_caps(lp):
     np.testing.assert_allclose(reduced.side, full.side, rtol=1e-12)
     # Tapered head: the exposed front faces add up to the full frontal area (telescoping).
     g = GranularForce(tapered.model, lp, Z_REF)
-    np.testing.assert_allclose(g.front_area.sum(), tapered.widths.max() * tapered.height)
+    np.testing.assert_allclose(g.front_area.sum(),
+                               np.max(tapered.spec.segment_widths * tapered.spec.segment_heights))
 
 
 @pytest.mark.parametrize("kwargs,name", [
@@ -251,10 +252,10 @@ def test_head_drag_read_from_model_and_scales_caps(lp):
     (dict(z_surface=float("inf")), "z_surface"), (dict(head_drag=1.5), "head_drag"),
     (dict(medium="sand"), "medium"), (dict(backend="cuda"), "backend"),
 ])
-def test_bad_parameters_raise_naming_them(sandfish_chain, kwargs, name):
+def test_bad_parameters_raise_naming_them(sandfish_body, kwargs, name):
     args = dict(medium="glass-3mm-lp", z_surface=Z_REF) | kwargs
     with pytest.raises(ValueError, match=name):
-        GranularForce(sandfish_chain.model, **args)
+        GranularForce(sandfish_body.model, **args)
 
 
 def test_model_without_segments_is_rejected():
@@ -264,7 +265,7 @@ def test_model_without_segments_is_rejected():
         GranularForce(model, "glass-3mm-lp", 0.0)
 
 
-def test_direction_must_be_a_nonzero_vector(sandfish_chain, lp):
-    g = GranularForce(sandfish_chain.model, lp, Z_REF)
+def test_direction_must_be_a_nonzero_vector(sandfish_body, lp):
+    g = GranularForce(sandfish_body.model, lp, Z_REF)
     with pytest.raises(ValueError, match="direction"):
-        g.forces(mujoco.MjData(sandfish_chain.model), direction=(0, 0, 0))
+        g.forces(mujoco.MjData(sandfish_body.model), direction=(0, 0, 0))
