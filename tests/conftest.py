@@ -24,7 +24,7 @@ A_OVER_LAMBDA = {"sandfish": 0.22, "robot": 0.2}  # Ref: section 3 (animal), sec
 FREQUENCY = {"sandfish": 2.0, "robot": 0.5}  # Hz. Ref: figure 7 caption
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _robot_beta0(a_over_lambda: float, n_segments: int) -> float:
     return kinematics.robot_beta0_for(a_over_lambda, 1.0, n_segments)
 

@@ -138,7 +138,8 @@ def test_sideways_drag_gives_perpendicular_force_only(sandfish_body, lp):
     sf = forces(sandfish_body.model, d, lp, Z_REF)
     perp, _ = lp.side_forces(math.pi / 2)
     reg = speed / math.hypot(speed, 2e-3)
-    scale = sandfish_body.spec.segment_lengths * sandfish_body.spec.segment_heights / lp.rod.side_area
+    spec = sandfish_body.spec
+    scale = spec.segment_lengths * spec.segment_heights / lp.rod.side_area
     np.testing.assert_allclose(sf.force[:, 1], -perp * scale * reg, rtol=1e-12)
     assert np.all(sf.force[:, [0, 2]] == 0.0)
     assert not sf.front_leading.any() and not sf.back_leading.any()
@@ -152,7 +153,8 @@ def test_axial_drag_gives_parallel_force_and_the_leading_cap(sandfish_body, lp, 
     _, par = lp.side_forces(0.0)
     normal, _ = lp.cap_forces(0.0)
     reg = abs(speed) / math.hypot(speed, 2e-3)
-    scale = sandfish_body.spec.segment_lengths * sandfish_body.spec.segment_heights / lp.rod.side_area
+    spec = sandfish_body.spec
+    scale = spec.segment_lengths * spec.segment_heights / lp.rod.side_area
     np.testing.assert_allclose(sf.side[:, 0], -np.sign(speed) * par * scale * reg, rtol=1e-12)
     assert np.all(sf.force[:, 1:] == 0.0)
     lead = 0 if speed > 0 else -1  # head front face, or tail back face
