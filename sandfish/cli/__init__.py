@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-_COMMAND_MODULES = ("rft", "demo", "sweep")
+_COMMAND_MODULES = ("rft", "demo", "sweep", "export")
 
 
 class _OneLineParser(argparse.ArgumentParser):

@@ -1,0 +1,222 @@
+"""sandfish.models: the two bodies compile with the contract's names, sizes, masses and servos."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from sandfish import kinematics, models
+from sandfish.models import constants as C
+
+CASES = [
+    dict(body="sandfish"),
+    dict(body="sandfish", shape="tapered"),
+    dict(body="sandfish", root="free"),
+    dict(body="robot"),
+    dict(body="robot", n_segments=15, root="free"),
+]
+
+
+def _ids(case):
+    return "-".join(str(v) for v in case.values())
+
+
+def _geom_sizes(model, n):
+    return np.array([model.geom(f"segment_{i}").size for i in range(n)])
+
+
+def _step_tracking(model, q_des):
+    """mj_step the model through commanded angles q_des (steps, N-1); return joint angles."""
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    adr = [model.jnt_qposadr[model.joint(f"joint_{j}").id] for j in range(model.nu)]
+    q = np.empty_like(q_des)
+    for k in range(q_des.shape[0]):
+        data.ctrl[:] = q_des[k]
+        mujoco.mj_step(model, data)
+        q[k] = data.qpos[adr]
+    assert all(w.number == 0 for w in data.warning), "MuJoCo warned while stepping"
+    return q
+
+
+@pytest.mark.parametrize("case", CASES, ids=_ids)
+def test_compiles_with_contract_names_and_counts(case):
+    spec = models.body_spec(**case)
+    model = models.build_model(**case)
+    n = spec.n_segments
+    assert model.nbody == n + 1 and model.ngeom == n and model.nu == n - 1
+    roots = ["root_x", "root_y", "root_yaw"] if spec.root == "planar" else ["root"]
+    assert model.njnt == len(roots) + n - 1
+    assert [model.joint(j).name for j in range(len(roots))] == roots
+    for i in range(n):
+        assert model.body(f"segment_{i}").id == i + 1
+        geom = model.geom(f"segment_{i}")
+        assert geom.bodyid[0] == i + 1 and geom.type[0] == mujoco.mjtGeom.mjGEOM_BOX
+    for j in range(n - 1):
+        joint = model.joint(f"joint_{j}")
+        assert joint.bodyid[0] == model.body(f"segment_{j + 1}").id
+        assert model.actuator(f"motor_{j}").trnid[0] == joint.id
+    gravcomp = model.body_gravcomp[1:]
+    assert np.all(gravcomp == (1.0 if spec.root == "free" else 0.0))
+
+
+@pytest.mark.parametrize("shape", ["uniform", "tapered"])
+def test_sandfish_length_and_mass_match_table_s1(shape):
+    model = models.build_model("sandfish", shape=shape)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    mujoco.mj_forward(model, data)
+    sizes = _geom_sizes(model, 50)
+    length = 2.0 * sizes[:, 0].sum()
+    tip_to_tip = np.linalg.norm(data.site("snout").xpos - data.site("tail_tip").xpos)
+    # Table S1 (simulation): 12 cm, 16 g; the issue asks for 1 %. The MJCF carries 10
+    # significant digits, so the compiled model matches to far better than that: 1e-6.
+    assert length == pytest.approx(0.12, rel=1e-6)
+    assert tip_to_tip == pytest.approx(0.12, rel=1e-6)
+    assert model.body_mass[1:].sum() == pytest.approx(0.016, rel=1e-6)
+    # Height b = 1.6 cm everywhere, maximum width 1.6 cm (table S1, section 4.1).
+    assert np.allclose(2 * sizes[:, 2], 0.016) and 2 * sizes[:, 1].max() == pytest.approx(0.016)
+    # Mass shared by volume: one density for every segment.
+    density = model.body_mass[1:] / np.prod(2 * sizes, axis=1)
+    assert np.ptp(density) <= 1e-6 * density.mean()
+
+
+def test_tapered_width_profile_at_the_papers_stations():
+    # Section 4.1: linear from the snout tip to 1/6 bl, constant, linear from 3/5 bl to the tail
+    # tip; tips taper to a point (our reading). Exact piecewise-linear values.
+    u = [0.0, 1 / 12, 1 / 6, 3 / 5, 1.0]
+    assert np.allclose(models.tapered_width(u), [0.0, 0.008, 0.016, 0.016, 0.0], atol=1e-15)
+    # The compiled segment widths are the profile's mean over each segment (checked against a
+    # fine midpoint-rule average, accurate to ~1e-9 m for this piecewise-linear profile).
+    model = models.build_model("sandfish", shape="tapered")
+    widths = 2.0 * _geom_sizes(model, 50)[:, 1]
+    fine = (np.arange(50 * 2000) + 0.5) / (50 * 2000)
+    expected = models.tapered_width(fine).reshape(50, 2000).mean(axis=1)
+    assert np.allclose(widths, expected, atol=1e-8)
+    centres = (np.arange(50) + 0.5) / 50
+    assert np.allclose(widths[(centres > 1 / 6 + 0.01) & (centres < 3 / 5 - 0.01)], 0.016)
+
+
+def test_body_spec_arc_positions_match_the_compiled_pose():
+    spec = models.body_spec("sandfish", shape="tapered")
+    model = models.build_model("sandfish", shape="tapered")
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    x = np.array([data.body(f"segment_{i}").xpos[0] for i in range(50)])
+    assert np.allclose(x, spec.length / 2 - spec.segment_centres, atol=1e-12)
+    anchors = np.array([data.joint(f"joint_{j}").xanchor[0] for j in range(49)])
+    assert np.allclose(anchors, spec.length / 2 - spec.joint_positions, atol=1e-12)
+    assert np.allclose([data.body(f"segment_{i}").xpos[2] for i in range(50)], 0.0)
+    assert spec.mass == pytest.approx(model.body_mass[1:].sum(), rel=1e-9)
+
+
+def test_positive_joint_angle_turns_the_child_counter_clockwise():
+    model = models.build_model("robot", n_segments=3)
+    data = mujoco.MjData(model)
+    data.qpos[model.jnt_qposadr[model.joint("joint_0").id]] = 0.3
+    mujoco.mj_forward(model, data)
+    child_x_axis = data.body("segment_1").xmat.reshape(3, 3)[:, 0]
+    assert math.atan2(child_x_axis[1], child_x_axis[0]) == pytest.approx(0.3)
+    assert data.body("segment_1").xpos[1] < 0.0  # the tail swings to -y when it turns CCW
+
+
+def test_head_drag_numeric_and_servo_parameters():
+    def numeric(model):
+        return float(model.numeric(models.HEAD_DRAG_NUMERIC).data[0])
+
+    assert numeric(models.build_model("sandfish")) == 1.0
+    assert numeric(models.build_model("sandfish", shape="tapered")) == 0.3
+    assert numeric(models.build_model("robot")) == 1.0
+    assert numeric(models.build_model("sandfish", shape="tapered", head_drag=0.5)) == 0.5
+    robot = models.build_model("robot")
+    assert np.allclose(robot.actuator_gainprm[:, 0], C.ROBOT_KP)
+    assert np.allclose(robot.actuator_biasprm[:, 1:3], [-C.ROBOT_KP, -C.ROBOT_KV])
+    assert np.allclose(robot.actuator_forcerange, [-2.941995, 2.941995])  # 30 kgf cm
+    assert np.allclose(robot.actuator_ctrlrange, [-math.pi / 2, math.pi / 2])
+    assert np.all(robot.actuator_forcelimited == 1) and np.all(robot.actuator_ctrllimited == 1)
+    fish = models.build_model("sandfish", kp=20.0, kv=0.05)
+    assert np.allclose(fish.actuator_biasprm[:, 1:3], [-20.0, -0.05])
+    assert np.all(fish.actuator_forcelimited == 0)
+
+
+@pytest.mark.parametrize("n", [5, 15, 48])
+def test_robot_keeps_length_and_mass_when_n_varies(n):
+    model = models.build_model("robot", n_segments=n)
+    assert 2.0 * _geom_sizes(model, n)[:, 0].sum() == pytest.approx(C.ROBOT_LENGTH, rel=1e-9)
+    assert model.body_mass[1:].sum() == pytest.approx(C.ROBOT_MASS, rel=1e-9)
+
+
+def test_model_xml_is_deterministic_text():
+    kw = dict(body="sandfish", shape="tapered", root="free")
+    assert models.model_xml(**kw) == models.model_xml(**kw)
+    assert models.model_xml("robot") != models.model_xml("robot", n_segments=8)
+
+
+def test_sandfish_servo_tracks_eq_4_1_in_vacuum():
+    # kp = 10 N m/rad, kv = 0.01 N m s/rad: a light segment lags the command by the time
+    # constant tau = kv/kp = 1 ms, an error of about omega tau = 1.26 % of the joint amplitude at
+    # 2 Hz. We measure 1.2 %; the bound 1.5 omega tau leaves room for the inertial coupling.
+    model = models.build_model("sandfish")
+    t = np.arange(1, 10001) * model.opt.timestep
+    q_des = kinematics.sandfish_joint_angles(t, 0.22, 2.0, 50)
+    q = _step_tracking(model, q_des)
+    late = t > 0.25
+    err = np.abs(q - q_des)[late].max()
+    lag = 2 * math.pi * 2.0 * C.SANDFISH_KV / C.SANDFISH_KP * np.abs(q_des).max()
+    assert 0.5 * lag < err < 1.5 * lag
+
+
+def test_sandfish_servo_holds_a_granular_sized_load():
+    # A steady 0.05 N m (the top of the granular joint torques) deflects a joint by 0.05 / kp.
+    model = models.build_model("sandfish")
+    data = mujoco.MjData(model)
+    dof = model.jnt_dofadr[model.joint("joint_24").id]
+    data.qfrc_applied[dof] = 0.05
+    for _ in range(2000):  # 0.2 s = 200 time constants
+        mujoco.mj_step(model, data)
+    q = data.qpos[model.jnt_qposadr[model.joint("joint_24").id]]
+    assert q == pytest.approx(0.05 / C.SANDFISH_KP, rel=1e-3)
+
+
+def test_robot_servo_tracks_eq_4_2_in_vacuum():
+    # Same first-order lag bound as the sandfish: tau = 2 ms, f = 1 Hz.
+    model = models.build_model("robot")
+    beta_0 = kinematics.robot_beta0_for(0.2, 1.0, 7)
+    t = np.arange(1, 10001) * model.opt.timestep
+    q_des = kinematics.robot_joint_angles(t, beta_0, 1.0, 1.0, 7)
+    q = _step_tracking(model, q_des)
+    err = np.abs(q - q_des)[t > 0.25].max()
+    lag = 2 * math.pi * 1.0 * C.ROBOT_KV / C.ROBOT_KP * beta_0
+    assert 0.5 * lag < err < 1.5 * lag
+
+
+def test_gait_speed_check_uses_the_servo_rating():
+    spec = models.body_spec("robot")
+    assert models.check_gait_speed(spec, 0.9, 1.0) == pytest.approx(2 * math.pi * 0.9)
+    with pytest.raises(ValueError, match=r"frequency 2.0 Hz .* must be <= 1.32"):
+        models.check_gait_speed(spec, 0.9, 2.0)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(body="snake"), r"body must be one of sandfish, robot, got 'snake'"),
+    (dict(body="sandfish", n_segments=1), r"n_segments must be an integer in \[2, 500\], got 1"),
+    (dict(body="robot", n_segments=2.5), r"n_segments must be an integer in \[2, 500\]"),
+    (dict(body="sandfish", shape="round"), r"shape must be one of uniform, tapered"),
+    (dict(body="robot", shape="tapered"), r"shape must be None or 'box'"),
+    (dict(body="sandfish", root="floating"), r"root must be one of planar, free"),
+    (dict(body="sandfish", length=-0.1), r"length must lie in \(0, 10\], got -0.1"),
+    (dict(body="sandfish", mass=float("nan")), r"mass must lie in \(0, 100\], got nan"),
+    (dict(body="robot", mass=0.0), r"mass must lie in \(0, 100\], got 0.0"),
+    (dict(body="sandfish", head_drag=-1), r"head_drag must lie in \[0, 10\], got -1"),
+    (dict(body="sandfish", kp=0), r"kp must lie in \(0, 1e\+06\], got 0"),
+    (dict(body="robot", torque_limit=-2), r"torque_limit must lie in \(0, 1000\]"),
+    (dict(body="robot", tail=1), r"'tail' is not a robot parameter; allowed: length"),
+])
+def test_bad_parameters_raise_value_error_naming_them(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        models.body_spec(**kwargs)
+    with pytest.raises(ValueError, match=message):
+        models.build_model(**kwargs)
