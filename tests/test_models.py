@@ -61,6 +61,23 @@ def test_compiles_with_contract_names_and_counts(case):
         assert model.actuator(f"motor_{j}").trnid[0] == joint.id
     gravcomp = model.body_gravcomp[1:]
     assert np.all(gravcomp == (1.0 if spec.root == "free" else 0.0))
+    assert np.array_equal(model.key_qpos[model.key("home").id], model.qpos0)  # home = built pose
+
+
+@pytest.mark.parametrize("case", CASES[:4:3], ids=_ids)
+def test_dm_control_parses_the_model(case):
+    from dm_control import mjcf
+
+    root = mjcf.from_xml_string(models.model_xml(**case))
+    physics = mjcf.Physics.from_mjcf_model(root)
+    assert physics.model.nu == models.body_spec(**case).n_joints
+
+
+def test_sandfish_joint_range_covers_table_s1_gaits():
+    # Table S1's simulated A/lambda reach 0.53: eq. 4.1 then needs 0.41 rad at most per joint.
+    t = np.arange(256) / 256
+    peak = np.abs(kinematics.sandfish_joint_angles(t, 0.53, 1.0, 50)).max()
+    assert 0.40 < peak < C.SANDFISH_JOINT_RANGE
 
 
 @pytest.mark.parametrize("shape", ["uniform", "tapered"])
@@ -202,8 +219,8 @@ def test_gait_speed_check_uses_the_servo_rating():
 
 @pytest.mark.parametrize("kwargs, message", [
     (dict(body="snake"), r"body must be one of sandfish, robot, got 'snake'"),
-    (dict(body="sandfish", n_segments=1), r"n_segments must be an integer in \[2, 500\], got 1"),
-    (dict(body="robot", n_segments=2.5), r"n_segments must be an integer in \[2, 500\]"),
+    (dict(body="sandfish", n_segments=1), r"n_segments must be an integer in \[2, 200\], got 1"),
+    (dict(body="robot", n_segments=2.5), r"n_segments must be an integer in \[2, 200\]"),
     (dict(body="sandfish", shape="round"), r"shape must be one of uniform, tapered"),
     (dict(body="robot", shape="tapered"), r"shape must be None or 'box'"),
     (dict(body="sandfish", root="floating"), r"root must be one of planar, free"),

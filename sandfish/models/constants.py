@@ -78,8 +78,8 @@ ROBOT_BED_SIZE = (110.0 * _CM, 40.0 * _CM, 14.0 * _CM)
 # semi-implicit step stable for every segment inertia, however small, when dt < 2 kv/kp = 2 ms.
 SANDFISH_KP = 10.0
 SANDFISH_KV = 0.01
-# No physiological limit is given; +-90 degrees is far above the 0.42 rad eq. 4.1 needs at the
-# largest A/lambda of table S1 (0.53).
+# No physiological limit is given; +-90 degrees is far above what eq. 4.1 needs at the
+# largest A/lambda of table S1 (0.53): 0.41 rad.
 SANDFISH_JOINT_RANGE = math.radians(90.0)
 # Robot: granular torques at a mid-body joint in 6 mm plastic reach ~1 N m (segment side forces
 # ~3 N at the burial depth, lever arms ~0.1 m); kp = 50 N m/rad holds that to 20 mrad. It also

@@ -24,7 +24,7 @@ def robot_spec(n_segments: int | None = None, shape: str | None = None, root: st
     study), so each segment is ``length / N`` long and weighs ``mass / N``.
 
     Args:
-      n_segments: integer in [2, 500] (default 7: six servos and a passive head, section 4.2).
+      n_segments: integer in [2, 200] (default 7: six servos and a passive head, section 4.2).
       shape: None or "box" (the only robot shape).
       root: "planar" or "free".
       length: m in (0, 10] (default 0.28 = 7 x 4 cm).

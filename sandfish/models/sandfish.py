@@ -45,7 +45,7 @@ def sandfish_spec(n_segments: int | None = None, shape: str | None = None,
     """The sandfish as a :class:`BodySpec`.
 
     Args:
-      n_segments: equal-length segments, integer in [2, 500] (default 50, section 4.1).
+      n_segments: equal-length segments, integer in [2, 200] (default 50, section 4.1).
       shape: "uniform" (square tube, flat head; default) or "tapered" (coronal-plane taper).
       root: "planar" or "free".
       length: snout to tail tip, m in (0, 10] (default 0.12, table S1).

@@ -36,7 +36,9 @@ def check_positive(name: str, value, high: float = math.inf, allow_zero: bool = 
     return v
 
 
-def check_segments(n_segments, low: int = 2, high: int = 500) -> int:
+def check_segments(n_segments, low: int = 2, high: int = 200) -> int:
+    """N as an int; ValueError unless in [low, high] (MJCF nests one body per segment, and the
+    XML parser refuses nesting deeper than about 500)."""
     if isinstance(n_segments, bool) or not isinstance(n_segments, (int, np.integer)) \
             or not low <= n_segments <= high:
         raise ValueError(f"n_segments must be an integer in [{low}, {high}], got {n_segments!r}")
