@@ -37,6 +37,7 @@ from sandfish.dem.presets import get_preset
 from sandfish.io import write_text_atomic
 
 __all__ = ["DragConfig", "DragResult", "MODES", "drag_once", "rod_drag", "prepare_bed",
+           "insert_rod", "result_from_series", "relax_and_travel_steps",
            "write_csv", "read_csv", "CSV_COLUMNS"]
 
 CSV_COLUMNS = ("psi_deg", "depth_m", "speed_m_s", "side_perp_N", "side_par_N", "cap_perp_N",
@@ -160,35 +161,61 @@ def _resolve(face: np.ndarray, psi: float) -> np.ndarray:
                      side[..., 2], cap[..., 2]], axis=-1)
 
 
+RELAX_TIME = 0.01  # s, bed relaxation around the resting rod before the drag
+SAMPLE_TIME = 4e-3  # s, chunk over which face forces are averaged into one sample
+
+
+def relax_and_travel_steps(cfg: DragConfig, dt: float) -> tuple[int, int]:
+    """Number of steps of the resting relaxation and of the drag itself."""
+    return int(round(RELAX_TIME / dt)), int(round(cfg.travel / cfg.speed / dt))
+
+
+def insert_rod(bed: Bed, cfg: DragConfig, psi_deg: float, depth: float
+               ) -> tuple[DemSystem, Intruder]:
+    """A copy of the bed with the resting rod placed at ``depth`` and the grains it overlaps
+    removed. The rod starts ``margin`` from the x- wall, centred in y."""
+    psi = math.radians(psi_deg)
+    system: DemSystem = copy.deepcopy(bed.system)
+    half = cfg.half_extents()
+    ext_x = abs(2 * half[0] * math.cos(psi)) + abs(2 * half[1] * math.sin(psi))
+    center = (cfg.margin + 0.5 * ext_x, 0.5 * cfg.footprint[1], bed.surface_z - depth)
+    rod = Intruder(cfg.shape, half, center, yaw=psi)
+    system.set_intruder(rod)
+    system.remove_particles(system.overlaps_intruder())
+    system.set_intruder(rod)
+    return system, rod
+
+
+def result_from_series(faces: np.ndarray, psi_deg: float, depth: float, speed: float
+                       ) -> DragResult:
+    """Steady-state means and standard errors from per-sample face forces (samples, 6, 3):
+    the second half of the samples (the first half is the start-up transient)."""
+    series = _resolve(np.asarray(faces), math.radians(psi_deg))
+    steady = series[len(series) // 2:]
+    if len(steady) < 2:
+        raise ValueError(f"need at least 4 force samples for a steady-state mean, got "
+                         f"{len(series)} (travel too short?)")
+    mean = steady.mean(axis=0)
+    sem = steady.std(axis=0, ddof=1) / math.sqrt(len(steady) - 1)
+    return DragResult(float(psi_deg), float(depth), float(speed), *map(float, mean),
+                      *map(float, sem[:4]))
+
+
 def drag_once(bed: Bed, cfg: DragConfig, psi_deg: float, depth: float | None = None,
               speed: float | None = None, progress: bool = False) -> DragResult:
     """Drag the rod once through a copy of ``bed`` at angle ``psi_deg`` (degrees)."""
     depth = cfg.depth if depth is None else float(depth)
     speed = cfg.speed if speed is None else float(speed)
-    cfg_checked = dataclasses.replace(cfg, depth=depth, speed=speed, angles_deg=(psi_deg,))
-    psi = math.radians(psi_deg)
-    system: DemSystem = copy.deepcopy(bed.system)
-    half = cfg.half_extents()
-    ext_x = abs(2 * half[0] * math.cos(psi)) + abs(2 * half[1] * math.sin(psi))
-    x0 = cfg.margin + 0.5 * ext_x
-    center = (x0, 0.5 * cfg.footprint[1], bed.surface_z - depth)
-    rod = Intruder(cfg_checked.shape, half, center, yaw=psi)
-    system.set_intruder(rod)
-    overlapping = system.overlaps_intruder()
-    system.remove_particles(overlapping)
-    system.set_intruder(rod)
-    system.advance(0.01)  # relax around the resting rod
+    cfg = dataclasses.replace(cfg, depth=depth, speed=speed, angles_deg=(psi_deg,))
+    system, rod = insert_rod(bed, cfg, psi_deg, depth)
+    relax, travel = relax_and_travel_steps(cfg, system.dt)
+    system.step(relax)
     system.set_intruder(dataclasses.replace(rod, velocity=(speed, 0.0, 0.0)))
-    chunk_steps = max(1, int(round(4e-3 / system.dt)))
+    chunk_steps = max(1, int(round(SAMPLE_TIME / system.dt)))
     means: list[np.ndarray] = []
-    system.advance(cfg.travel / speed, chunk=chunk_steps, progress=progress,
+    system.advance(travel * system.dt, chunk=chunk_steps, progress=progress,
                    desc=f"drag psi={psi_deg:g}", callback=lambda s, f: means.append(f.copy()))
-    series = _resolve(np.asarray(means), psi)
-    steady = series[len(series) // 2:]
-    mean = steady.mean(axis=0)
-    sem = steady.std(axis=0, ddof=1) / math.sqrt(max(1, len(steady) - 1)) if len(steady) > 1 \
-        else np.full(6, float("nan"))
-    return DragResult(float(psi_deg), depth, speed, *map(float, mean), *map(float, sem[:4]))
+    return result_from_series(np.asarray(means), psi_deg, depth, speed)
 
 
 def write_csv(path: str | os.PathLike, results: Sequence[DragResult], meta: dict) -> Path:

@@ -1,0 +1,133 @@
+"""``sandfish dem collide|bed|rod-drag|fit|export-liggghts``: the DEM validation mode."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+
+from sandfish.dem.presets import preset_names
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("dem", help="soft-sphere DEM: collisions, beds, rod drag, fits")
+    sub = p.add_subparsers(dest="dem_command", metavar="DEM_COMMAND", required=True)
+
+    c = sub.add_parser("collide", help="table S1 restitution experiment (grain on glued grain)")
+    c.add_argument("--preset", default="glass-3mm", choices=preset_names())
+    c.add_argument("--speed", type=float, default=0.48, help="impact speed, m/s")
+    c.add_argument("--diameter", type=float, default=None, help="grain diameter, m")
+    c.add_argument("--dt", type=float, default=None, help="time step, s")
+    c.add_argument("--json", action="store_true", help="print one JSON object")
+    c.set_defaults(func=_collide)
+
+    r = sub.add_parser("rod-drag", help="drag the square rod through a settled bed, write CSV")
+    r.add_argument("--mode", default="user", choices=("tiny", "user", "paper"))
+    r.add_argument("--preset", default=None, choices=preset_names())
+    r.add_argument("--packing", default="lp", choices=("lp", "cp"))
+    r.add_argument("--shape", default=None, choices=("box", "cylinder"))
+    r.add_argument("--angles", type=float, nargs="+", default=None, help="psi values, degrees")
+    r.add_argument("--depth", type=float, default=None, help="rod centre depth, m")
+    r.add_argument("--speed", type=float, default=None, help="drag speed, m/s (< 0.4)")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--engine", default="sandfish", choices=("sandfish", "liggghts"),
+                   help="run our DEM, or LIGGGHTS on the same bed (see export-liggghts)")
+    r.add_argument("--ranks", type=int, default=1, help="MPI ranks for --engine liggghts")
+    r.add_argument("--no-resume", action="store_true", help="ignore existing checkpoints")
+    r.add_argument("--quiet", action="store_true", help="no progress bars")
+    r.add_argument("--out", required=True, help="CSV path (checkpoints are written beside it)")
+    r.set_defaults(func=_rod_drag)
+
+    f = sub.add_parser("fit", help="fit eq. 20 to a rod-drag CSV, compare with table S3")
+    f.add_argument("table", help="rod-drag CSV")
+    f.add_argument("--name", default=None, help="name of the new medium")
+    f.add_argument("--out", default=None, help="write the Medium as JSON here")
+    f.add_argument("--json", action="store_true", help="print one JSON object")
+    f.set_defaults(func=_fit)
+
+    x = sub.add_parser("export-liggghts",
+                       help="write a LIGGGHTS deck for the same bed and rod drag (and run it)")
+    x.add_argument("--mode", default="user", choices=("tiny", "user", "paper"))
+    x.add_argument("--preset", default=None, choices=preset_names())
+    x.add_argument("--packing", default="lp", choices=("lp", "cp"))
+    x.add_argument("--angle", type=float, default=90.0, help="psi, degrees")
+    x.add_argument("--bed", default=None, help="bed checkpoint (.npz) to start from")
+    x.add_argument("--seed", type=int, default=0)
+    x.add_argument("--run", action="store_true", help="run LIGGGHTS and convert its forces")
+    x.add_argument("--ranks", type=int, default=1, help="MPI ranks (mpirun -np) with --run")
+    x.add_argument("--out", required=True, help="output folder for the deck")
+    x.set_defaults(func=_export)
+
+
+def _config(args):
+    from sandfish.dem.rod_drag import MODES
+
+    cfg = MODES[args.mode]
+    changes = {"packing": args.packing, "seed": args.seed}
+    for key in ("preset", "shape", "depth", "speed"):
+        v = getattr(args, key, None)
+        if v is not None:
+            changes[key] = v
+    if getattr(args, "angles", None):
+        changes["angles_deg"] = tuple(args.angles)
+    return dataclasses.replace(cfg, **changes)
+
+
+def _collide(args) -> int:
+    from sandfish.dem.collide import collide
+
+    res = collide(args.preset, speed=args.speed, diameter=args.diameter, dt=args.dt)
+    if args.json:
+        print(json.dumps(res.as_dict(), sort_keys=True))
+    else:
+        print(f"{res.preset}: d = {res.diameter * 1e3:.2f} mm, v = {res.speed} m/s, "
+              f"e = {res.restitution:.4f}, contact {res.contact_time_s * 1e3:.3f} ms, "
+              f"max overlap {res.max_overlap_over_radius * 100:.2f} % of radius")
+    return 0
+
+
+def _rod_drag(args) -> int:
+    from sandfish.dem.rod_drag import rod_drag
+
+    cfg = _config(args)
+    t0 = time.perf_counter()
+    if args.engine == "liggghts":
+        from sandfish.dem.liggghts import rod_drag_liggghts
+
+        results, meta = rod_drag_liggghts(cfg, args.out, ranks=args.ranks,
+                                          progress=not args.quiet)
+    else:
+        results, meta = rod_drag(cfg, args.out, progress=not args.quiet,
+                                 resume=not args.no_resume)
+    print(f"{len(results)} angles, {meta['grains']} grains, phi = {meta['volume_fraction']}, "
+          f"{time.perf_counter() - t0:.1f} s -> {args.out}")
+    return 0
+
+
+def _fit(args) -> int:
+    from sandfish.dem.fit import comparison_lines, fit_table, save_medium
+
+    outcome = fit_table(args.table, name=args.name)
+    if args.out:
+        save_medium(args.out, outcome.medium)
+    if args.json:
+        m = outcome.medium
+        print(json.dumps({"side": dataclasses.asdict(m.side), "cap": dataclasses.asdict(m.cap),
+                          "side_r2": outcome.side.r_squared, "cap_r2": outcome.cap.r_squared,
+                          "volume_fraction": m.volume_fraction,
+                          "reference_depth": m.reference_depth}, sort_keys=True))
+    else:
+        print("\n".join(comparison_lines(outcome)))
+    return 0
+
+
+def _export(args) -> int:
+    from sandfish.dem.liggghts import export_deck, run_deck
+
+    cfg = _config(args)
+    deck = export_deck(cfg, args.out, psi_deg=args.angle, bed_path=args.bed)
+    print(f"wrote {deck}")
+    if args.run:
+        csv = run_deck(deck, ranks=args.ranks)
+        print(f"LIGGGHTS forces -> {csv}")
+    return 0
