@@ -35,8 +35,10 @@ def _steps(lines: list[str]) -> str:
     return "\n".join(f"{i}. {line}" for i, line in enumerate(lines, start=1))
 
 
-def _common_steps(spec: BodySpec) -> list[str]:
+def _common_steps(spec: BodySpec, head_drag: str | None = None) -> list[str]:
+    """Steps shared by both READMEs; ``head_drag`` describes the numeric's value(s)."""
     s = spec.servo
+    head_drag = head_drag or _g(spec.head_drag)
     return [
         "**Joints.** Hinge `joint_{i}` about local z joins `segment_{i}` (parent) to "
         "`segment_{i+1}` (child) at the child's front end; a positive angle turns the child "
@@ -56,7 +58,7 @@ def _common_steps(spec: BodySpec) -> list[str]:
         f"**Granular force hooks.** Every segment geom `segment_{{i}}` is a box of class "
         f"`granular` (local +x toward the head, z up); the head `segment_0` carries the site "
         f"`snout` on its leading face and the tail the site `tail_tip`. "
-        f"`<numeric name=\"{HEAD_DRAG_NUMERIC}\">` = {_g(spec.head_drag)} scales the force on "
+        f"`<numeric name=\"{HEAD_DRAG_NUMERIC}\">` = {head_drag} scales the force on "
         "leading faces (1 flat head, 0.3 tapered head: section 4.1, figure 1e caption). "
         "Contacts are off (`contype` = `conaffinity` = 0): the medium acts only through the "
         "granular force.",
@@ -133,7 +135,8 @@ def sandfish_readme(uniform: BodySpec, tapered: BodySpec, files: list[str]) -> s
         f"{_g(rho_u / 1e3)} g/cm^3); tapered {_g(tapered.segment_masses.min() * 1e3)} to "
         f"{_g(tapered.segment_masses.max() * 1e3)} g (density {_g(rho_t / 1e3)} g/cm^3). "
         "Inertias are those of the solid boxes (MuJoCo computes them from geom size and mass).",
-        *_common_steps(uniform),
+        *_common_steps(uniform, f"{_g(uniform.head_drag)} in `sandfish.xml` and "
+                                f"{_g(tapered.head_drag)} in `sandfish_tapered.xml`"),
         _scene_step(uniform, "the DEM container of section 3; its depth below the surface "
                              "is 17 cm"),
         _keyframe_step(uniform),
