@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-_COMMAND_MODULES = ("rft", "demo", "sweep", "export")
+_COMMAND_MODULES = ("rft", "demo", "swim", "sweep", "export", "dem")
 
 
 class _OneLineParser(argparse.ArgumentParser):

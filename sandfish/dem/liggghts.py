@@ -13,9 +13,11 @@ with, per pair of atom types (converted once, here)::
     k_n = k / sqrt(R*),   gamma_n = G_n / (sqrt(R*) m*),   gamma_t = G_t / (sqrt(R*) m*)
 
 so the two engines integrate the same equations on the same bed (``limitForce on`` clips the
-normal force at zero as we do). Atom types: 1, 2 = the two grain diameters, 3 = box walls,
-4 = the rod. The rod is three STL meshes (sides, +x cap, -x cap) moved by ``fix move/mesh``;
-``fix mesh/surface/stress`` reports each one's force, which we resolve exactly as our own.
+grain-grain normal force at zero as we do; LIGGGHTS's walls and meshes take no such keyword, so
+there the damping may pull at the very end of a contact). Atom types: 1, 2 = the two grain
+diameters, 3 = box walls, 4 = the rod. The rod is three STL meshes (sides, +x cap, -x cap)
+moved by ``fix move/mesh``; ``fix mesh/surface/stress`` reports each one's force, which we
+resolve exactly as our own.
 """
 
 from __future__ import annotations
@@ -167,7 +169,8 @@ def write_deck(folder: str | os.PathLike, system: DemSystem, relax_steps: int, r
     write_data_file(folder / "bed.data", system)
     tab = contact_tables(system)
     lo, hi = system.box.lo, system.box.hi
-    walls_gran = "wall/gran model hertz/stiffness tangential no_history limitForce on"
+    # wall/gran takes no limitForce keyword: wall contacts are not clipped at F_n = 0 there
+    walls_gran = "wall/gran model hertz/stiffness tangential no_history"
     pair = "pair_style gran model hertz/stiffness tangential no_history limitForce on"
     lines = [
         "# sandfish.dem -> LIGGGHTS: same bed, same contact law (see sandfish/dem/liggghts.py)",
@@ -223,7 +226,8 @@ def run_liggghts(deck: str | os.PathLike, ranks: int = 1, timeout: float = 3600.
     if not (isinstance(ranks, int) and 1 <= ranks <= 4096):
         raise ValueError(f"ranks must be an integer in [1, 4096], got {ranks!r}")
     deck = Path(deck)
-    cmd = [liggghts_binary(), "-in", deck.name, "-echo", "none", "-screen", "none",
+    # "-screen none" makes LIGGGHTS 3.8 crash when a mesh fix prints to the (NULL) screen
+    cmd = [liggghts_binary(), "-in", deck.name, "-echo", "none", "-screen", "screen.txt",
            "-log", "log.liggghts"]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     if ranks > 1:
@@ -235,7 +239,7 @@ def run_liggghts(deck: str | os.PathLike, ranks: int = 1, timeout: float = 3600.
     proc = subprocess.run(cmd, cwd=deck.parent, env=env, capture_output=True, text=True,
                           timeout=timeout)
     log_path = deck.parent / "log.liggghts"
-    log = log_path.read_text() if log_path.exists() else ""
+    log = log_path.read_text(errors="replace") if log_path.exists() else ""
     if proc.returncode != 0 or "ERROR" in log:
         tail = "\n".join((log + proc.stdout + proc.stderr).strip().splitlines()[-15:])
         raise RuntimeError(f"LIGGGHTS failed (exit {proc.returncode}):\n{tail}")

@@ -1,0 +1,93 @@
+"""DEM engine physics: table S1 restitution, energy conservation, determinism, checkpoints."""
+
+import numpy as np
+import pytest
+
+from sandfish.cli import main as cli_main
+from sandfish.dem import Box, DemSystem, collide
+from sandfish.dem.presets import PRESETS
+
+
+@pytest.mark.parametrize("preset", ["glass-3mm", "plastic-6mm"])
+def test_restitution_matches_table_s1(preset):
+    # Table S1: e = 0.88 at 0.48 m/s, one grain glued to a plate. The issue's tolerance, 0.02,
+    # covers the law's size dependence (e ranges 0.864-0.886 over the presets' diameters in an
+    # exact ODE solution) plus the O(dt) error of reading the rebound at the preset dt.
+    grains = PRESETS[preset].grains
+    for d in grains.diameters:
+        res = collide(preset, speed=0.48, diameter=d)
+        assert abs(res.restitution - grains.restitution) < 0.02, (d, res)
+        assert 0.0 < res.max_overlap_over_radius < 0.05
+
+
+def test_collide_cli_json(capsys):
+    import json
+
+    assert cli_main(["dem", "collide", "--preset", "glass-3mm", "--speed", "0.48",
+                     "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert {"restitution", "contact_time_s", "max_overlap_over_radius"} <= out.keys()
+    assert abs(out["restitution"] - 0.88) < 0.02
+
+
+def test_collide_bad_speed_is_exit_2(capsys):
+    assert cli_main(["dem", "collide", "--speed", "-1"]) == 2
+    assert "speed must lie in (0, 10] m/s" in capsys.readouterr().err
+
+
+def _cluster(dt, **kw):
+    rng = np.random.default_rng(1)
+    r = 1.6e-3
+    grid = np.stack(np.meshgrid(*[np.arange(3)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    pos = (grid * 2.3 * r + 2 * r) + rng.uniform(-0.1, 0.1, (27, 3)) * r
+    box = Box((0.0, 0.0, 0.0), (0.02, 0.02, 0.04), walls=(True,) * 6)
+    sys_ = DemSystem("glass-3mm", pos, np.full(27, r), box, dt=dt, **kw)
+    sys_.vel[:] = rng.uniform(-0.2, 0.2, (27, 3))
+    return sys_
+
+
+def test_energy_conserved_without_damping_and_friction():
+    # 27 grains bouncing in a closed box for 20 ms (many grain and wall collisions). With G_n
+    # and mu off the Hertz contact is conservative; velocity Verlet keeps the energy to
+    # O((dt/t_c)^2) with t_c ~ 0.2 ms: dt = 2e-7 s gives ~1e-6 x (elastic / total).
+    sys_ = _cluster(2e-7, friction=False, damping=False)
+    e0 = sys_.energy()["total"]
+    worst = 0.0
+    collisions = 0
+    for _ in range(20):
+        sys_.step(5000)
+        e = sys_.energy()
+        collisions += e["elastic"] > 0
+        worst = max(worst, abs(e["total"] - e0) / e0)
+    assert worst < 1e-6
+    assert collisions > 0
+
+
+def test_damping_dissipates():
+    sys_ = _cluster(2e-5)
+    e0 = sys_.energy()["total"]
+    sys_.step(1000)
+    assert sys_.energy()["total"] < e0
+
+
+def test_deterministic_and_checkpoint_resume(tmp_path):
+    a = _cluster(2e-5)
+    b = _cluster(2e-5)
+    a.step(300)
+    b.step(150)
+    b.save(tmp_path / "ck.npz", note="half")
+    c, meta = DemSystem.load(tmp_path / "ck.npz")
+    assert meta["note"] == "half"
+    c.step(150)
+    assert np.array_equal(a.pos, c.pos) and np.array_equal(a.vel, c.vel)
+    b.step(150)
+    assert np.array_equal(a.pos, b.pos)
+
+
+def test_bad_input_names_parameter():
+    with pytest.raises(ValueError, match="positions must have shape"):
+        DemSystem("glass-3mm", np.zeros((3, 2)), np.ones(3), Box((0, 0, 0), (1, 1, 1)))
+    with pytest.raises(ValueError, match="preset must be one of"):
+        DemSystem("sand", np.zeros((1, 3)), np.ones(1), Box((0, 0, 0), (1, 1, 1)))
+    with pytest.raises(ValueError, match="dt must lie in"):
+        DemSystem("glass-3mm", np.zeros((1, 3)), np.ones(1), Box((0, 0, 0), (1, 1, 1)), dt=1.0)
