@@ -83,8 +83,8 @@ class Servos:
     """Joint stiffness and damping seen by the implicit solve, per dof.
 
     Position actuators (fixed gain, affine bias, no activation dynamics, joint transmission on a
-    hinge or slide) give ``kp = gain * gear^2`` and ``kv = -bias[2] * gear^2`` while their
-    unclamped force lies inside ``forcerange``; a saturated servo contributes neither. Joint
+    hinge or slide) give ``kp = -bias[1] * gear^2`` and ``kv = -bias[2] * gear^2`` while their
+    force lies inside ``forcerange``; a servo at its force limit contributes neither. Joint
     stiffness and ``dof_damping`` are always included.
     """
 
@@ -112,52 +112,51 @@ class Servos:
                     "on hinge or slide joints (fixed gain, affine bias, no dynamics)")
             dofs.append(model.jnt_dofadr[jid])
             gears.append(model.actuator_gear[a, 0])
-        self.dofs = np.array(dofs, dtype=int)
-        gear = np.array(gears, dtype=float)
-        self.gear2 = gear**2
-        self.gain = model.actuator_gainprm[:, 0].copy()
-        self.bias = model.actuator_biasprm[:, :3].copy()
-        self.force_limited = model.actuator_forcelimited.astype(bool)
-        self.force_range = model.actuator_forcerange.copy()
-        self.ctrl_limited = model.actuator_ctrllimited.astype(bool)
-        self.ctrl_range = model.actuator_ctrlrange.copy()
-        # Without force limits the gains never change: compute them once.
+        gear2 = np.array(gears, dtype=float) ** 2
+        # Actuator -> dof scatter, and each servo's stiffness and damping on its dof.
+        self._scatter = np.zeros((nv, model.nu))
+        self._scatter[np.array(dofs, dtype=int), np.arange(model.nu)] = 1.0
+        self._kp_act = -model.actuator_biasprm[:, 1] * gear2
+        self._kv_act = -model.actuator_biasprm[:, 2] * gear2
+        self._limited = model.actuator_forcelimited.astype(bool)
+        self._low = model.actuator_forcerange[:, 0].copy()
+        self._high = model.actuator_forcerange[:, 1].copy()
         self._fixed = None
-        if not np.any(self.force_limited):
-            kp, kv = self.base_kp.copy(), self.base_kv.copy()
-            np.add.at(kp, self.dofs, -self.bias[:, 1] * self.gear2)
-            np.add.at(kv, self.dofs, -self.bias[:, 2] * self.gear2)
-            self._fixed = (kp, kv)
+        if not np.any(self._limited):  # the gains never change: compute them once
+            self._fixed = (self.base_kp + self._scatter @ self._kp_act,
+                           self.base_kv + self._scatter @ self._kv_act)
 
     def gains(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """(Kp, Kv) per dof at ``data``'s state (after ``mj_forward``)."""
+        """(Kp, Kv) per dof at ``data``'s state (after ``mj_forward``, whose clamped
+        ``actuator_force`` tells which servos sit at their force limit)."""
         if self._fixed is not None:
             return self._fixed
-        kp = self.base_kp.copy()
-        kv = self.base_kv.copy()
-        if self.model.nu:
-            ctrl = data.ctrl
-            if np.any(self.ctrl_limited):
-                ctrl = np.where(self.ctrl_limited,
-                                np.clip(ctrl, self.ctrl_range[:, 0], self.ctrl_range[:, 1]), ctrl)
-            raw = (self.gain * ctrl + self.bias[:, 0] + self.bias[:, 1] * data.actuator_length
-                   + self.bias[:, 2] * data.actuator_velocity)
-            active = ~(self.force_limited & ((raw < self.force_range[:, 0])
-                                             | (raw > self.force_range[:, 1])))
-            np.add.at(kp, self.dofs, np.where(active, -self.bias[:, 1] * self.gear2, 0.0))
-            np.add.at(kv, self.dofs, np.where(active, -self.bias[:, 2] * self.gear2, 0.0))
-        return kp, kv
+        f = data.actuator_force
+        active = ~self._limited | ((f > self._low) & (f < self._high))
+        return (self.base_kp + self._scatter @ (self._kp_act * active),
+                self.base_kv + self._scatter @ (self._kv_act * active))
 
 
 @nb.njit(cache=True)
-def _implicit_velocity_change(mass, stiffness, kp, kv, force, qvel, dt):
-    """dv solving (M + dt (K + diag kv) + dt^2 diag kp) dv = dt f - dt^2 kp v."""
+def _implicit_update(mass, stiffness, kp, kv, force, granular, qvel, qacc, dt):
+    """Solve (M + dt (K + diag kv) + dt^2 diag kp) dv = dt (f + Q) - dt^2 kp v; v += dv.
+
+    Writes qacc = dv / dt. Returns False if dv is not finite.
+    """
+    n = qvel.shape[0]
     a = mass + dt * stiffness
-    rhs = np.empty(qvel.shape[0])
-    for i in range(qvel.shape[0]):
+    rhs = np.empty(n)
+    for i in range(n):
         a[i, i] += dt * kv[i] + dt * dt * kp[i]
-        rhs[i] = dt * force[i] - dt * dt * kp[i] * qvel[i]
-    return np.linalg.solve(a, rhs)
+        rhs[i] = dt * (force[i] + granular[i]) - dt * dt * kp[i] * qvel[i]
+    dv = np.linalg.solve(a, rhs)
+    finite = True
+    for i in range(n):
+        if not np.isfinite(dv[i]):
+            finite = False
+        qacc[i] = dv[i] / dt
+        qvel[i] += dv[i]
+    return finite
 
 
 class _Runner:
@@ -234,7 +233,6 @@ class ImplicitStepper(_Runner):
         """One step of ``dt`` with ``ctrl`` (nu,) (None keeps ``data.ctrl``)."""
         m, d, dt = self.model, self.data, self.dt
         self._set_ctrl(ctrl)
-        _check_finite(d, self.steps)
         mujoco.mj_forward(m, d)
         if d.nefc:
             raise SimulationError(
@@ -243,18 +241,19 @@ class ImplicitStepper(_Runner):
         q_granular, k_granular = self.granular.generalized(d)
         kp, kv = self.servos.gains(d)
         mujoco.mj_fullM(m, d, self._mass)
+        self.steps += 1
         try:
-            dv = _implicit_velocity_change(self._mass, k_granular, kp, kv,
-                                           d.qfrc_smooth + q_granular, d.qvel, dt)
+            finite = _implicit_update(self._mass, k_granular, kp, kv, d.qfrc_smooth, q_granular,
+                                      d.qvel, d.qacc, dt)
         except np.linalg.LinAlgError as err:
             raise SimulationError(f"implicit solve failed at t = {d.time:.6g} s: {err}") from err
-        d.qacc[:] = dv / dt
-        d.qvel[:] += dv
+        if not finite:
+            _check_finite(d, self.steps)
+            raise SimulationError(f"velocity became NaN/Inf at step {self.steps} "
+                                  f"(t = {d.time:.6g} s)")
         mujoco.mj_integratePos(m, d.qpos, d.qvel, dt)
         d.time += dt
-        self.last_forces = q_granular.copy()
-        self.steps += 1
-        _check_finite(d, self.steps)
+        self.last_forces[:] = q_granular
 
 
 @contextlib.contextmanager

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 
-TOPICS = ("rft",)
+TOPICS = ("rft", "granular")
 
 
 @dataclasses.dataclass

@@ -165,6 +165,9 @@ class GranularForce:
         self._cap_fit = np.array(self.medium.cap.as_tuple())
         self._q = np.zeros(model.nv)
         self._k = np.zeros((model.nv, model.nv))
+        rows = 3 * (self.n + len(self.face_segment))
+        self._work = (np.zeros((rows, model.nv)), np.zeros((rows, model.nv)),
+                      np.zeros((self.n, 3, model.nv)))
 
     # --- construction helpers --------------------------------------------------------------
     @staticmethod
@@ -274,7 +277,7 @@ class GranularForce:
             data.cvel, data.subtree_com, data.cdof, self.dof_mask, self.half_sizes,
             self.side_scale, self.face_segment, self.face_sign, self.face_scale,
             self.z_surface, self.medium.reference_depth, self.v_eps, self._side_fit,
-            self._cap_fit, stiffness, self._q, self._k)
+            self._cap_fit, stiffness, self._q, self._k, *self._work)
         return self._q, (self._k if stiffness else None)
 
     def _generalized_numpy(self, data, stiffness):

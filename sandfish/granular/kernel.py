@@ -80,9 +80,12 @@ def _point_jacobian(cdof, mask_row, r, out):
 
 
 @nb.njit(cache=True)
-def _accumulate(law, k, e, w, w_hat, jac_force, jac_vel, q_out, lrows, rrows, row,
-                want_k):
-    """Add J_force^T F to q_out; store L = J_force and R = D J_vel rows at ``row``."""
+def _accumulate(law, k, e, w, w_hat, jac_force, jac_vel, q_out, lrows, rrows, row, want_k):
+    """Add J_force^T F to q_out; append rows of L = J_force and R = D J_vel from ``row``.
+
+    Rows whose J_force row is all zero add nothing to K = L^T R and are skipped (the vertical
+    row of a planar body). Returns the next free row.
+    """
     alpha, beta, a_u, a_m, mb_u, mb_m = law
     f = np.empty(3)
     for i in range(3):
@@ -91,7 +94,7 @@ def _accumulate(law, k, e, w, w_hat, jac_force, jac_vel, q_out, lrows, rrows, ro
     for d in range(nv):
         q_out[d] += jac_force[0, d] * f[0] + jac_force[1, d] * f[1] + jac_force[2, d] * f[2]
     if not want_k:
-        return
+        return row
     dmat = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
@@ -100,26 +103,35 @@ def _accumulate(law, k, e, w, w_hat, jac_force, jac_vel, q_out, lrows, rrows, ro
                               + beta * ((1.0 if i == j else 0.0) - ee)
                               + mb_u * w_hat[i] * e[j] + mb_m * w_hat[i] * w_hat[j])
     for i in range(3):
+        nonzero = False
         for d in range(nv):
-            lrows[row + i, d] = jac_force[i, d]
-            rrows[row + i, d] = (dmat[i, 0] * jac_vel[0, d] + dmat[i, 1] * jac_vel[1, d]
-                                 + dmat[i, 2] * jac_vel[2, d])
+            if jac_force[i, d] != 0.0:
+                nonzero = True
+                break
+        if not nonzero:
+            continue
+        for d in range(nv):
+            lrows[row, d] = jac_force[i, d]
+            rrows[row, d] = (dmat[i, 0] * jac_vel[0, d] + dmat[i, 1] * jac_vel[1, d]
+                             + dmat[i, 2] * jac_vel[2, d])
+        row += 1
+    return row
 
 
 @nb.njit(cache=True)
 def generalized_kernel(gid, bid, rootid, geom_xpos, geom_xmat, cvel, subtree_com, cdof, mask,
                        half, side_scale, face_seg, face_sign, face_scale, z_surface,
-                       reference_depth, v_eps, side_fit, cap_fit, want_k, q_out, k_out):
-    """Fill q_out (nv,) with Q and, if want_k, k_out (nv, nv) with K (arrays: GranularForce)."""
+                       reference_depth, v_eps, side_fit, cap_fit, want_k, q_out, k_out, lrows,
+                       rrows, jc):
+    """Fill q_out (nv,) with Q and, if want_k, k_out (nv, nv) with K (arrays: GranularForce).
+
+    ``lrows``, ``rrows`` (3 (N + faces), nv) and ``jc`` (N, 3, nv) are work buffers.
+    """
     n = gid.shape[0]
-    nv = cdof.shape[0]
     nf = face_seg.shape[0]
     q_out[:] = 0.0
-    rows = 3 * (n + nf) if want_k else 0
-    lrows = np.zeros((rows, nv))
-    rrows = np.zeros((rows, nv))
-    jc = np.empty((n, 3, nv))
-    jf = np.empty((3, nv))
+    row = 0
+    jf = np.empty((3, cdof.shape[0]))
     e_all = np.empty((n, 3))
     w_all = np.empty((n, 3))
     wh_all = np.empty((n, 3))
@@ -161,8 +173,8 @@ def generalized_kernel(gid, bid, rootid, geom_xpos, geom_xmat, cvel, subtree_com
         depth = mean / reference_depth
         _point_jacobian(cdof, mask[i], off, jc[i])
         law = _side(u, m, s, q, side_fit[0], side_fit[1], side_fit[2], side_fit[3])
-        _accumulate(law, side_scale[i] * depth, e, w, wh, jc[i], jc[i], q_out, lrows, rrows,
-                    3 * i, want_k)
+        row = _accumulate(law, side_scale[i] * depth, e, w, wh, jc[i], jc[i], q_out, lrows,
+                          rrows, row, want_k)
         e_all[i], w_all[i], wh_all[i], off_all[i] = e, w, wh, off
         kin[i, 0], kin[i, 1], kin[i, 2], kin[i, 3], kin[i, 4] = u, m, s, q, depth
     r = np.empty(3)
@@ -170,13 +182,13 @@ def generalized_kernel(gid, bid, rootid, geom_xpos, geom_xmat, cvel, subtree_com
         i = face_seg[j]
         u = kin[i, 0]
         if not ((u > 0.0 and face_sign[j] > 0.0) or (u < 0.0 and face_sign[j] < 0.0)):
-            continue  # trailing face: no force, rows stay zero
+            continue  # trailing face: no force, no rows
         for k in range(3):
             r[k] = off_all[i, k] + face_sign[j] * half[i, 0] * e_all[i, k]
         _point_jacobian(cdof, mask[i], r, jf)
         law = _cap(u, kin[i, 1], kin[i, 2], kin[i, 3], cap_fit[0], cap_fit[1], cap_fit[2],
                    cap_fit[3])
-        _accumulate(law, face_scale[j] * kin[i, 4], e_all[i], w_all[i], wh_all[i], jf,
-                    jc[i], q_out, lrows, rrows, 3 * (n + j), want_k)
+        row = _accumulate(law, face_scale[j] * kin[i, 4], e_all[i], w_all[i], wh_all[i], jf,
+                          jc[i], q_out, lrows, rrows, row, want_k)
     if want_k:
-        k_out[:, :] = lrows.T @ rrows
+        k_out[:, :] = lrows[:row].T @ rrows[:row]
