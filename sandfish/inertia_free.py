@@ -23,6 +23,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy import optimize
 
+from sandfish.granular.law import cap_law, side_law
 from sandfish.media import Medium, get_medium
 from sandfish.validation import check_in_range, check_positive
 
@@ -95,10 +96,15 @@ def planar_shape(body: PlanarBody, joint_angles: np.ndarray):
 
 def point_forces(velocities, angles, side_k, cap_k_front, cap_k_back, medium: Medium,
                  v_eps: float):
-    """Planar resistive forces (N) at segment centres (side law) and faces (cap law).
+    """Planar resistive forces (N): side law at segment centres, cap law on exposed faces.
+
+    The per-surface law is :mod:`sandfish.granular.law`'s (the MuJoCo force's own), so the two
+    swimmers differ only in dynamics. As there, a face's force depends on its segment's centre
+    velocity and acts at the face centre; a front face leads when the centre moves forward along
+    the axis, a back face when it moves backward.
 
     Args:
-      velocities: dict with "centre", "front", "back" arrays (N, 2) of point velocities (m/s).
+      velocities: (N, 2) segment-centre velocities (m/s).
       angles: (N,) axis angles (rad).
       side_k: (N,) side-law factors (segment side area / rod side area x depth factor).
       cap_k_front, cap_k_back: (N,) cap-law factors of the exposed faces (area / rod cap area x
@@ -106,31 +112,22 @@ def point_forces(velocities, angles, side_k, cap_k_front, cap_k_back, medium: Me
     Returns:
       (side (N, 2), front (N, 2), back (N, 2)) forces in the frame of the velocities.
     """
-    t = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
-    out = []
-    for key, law, k in (("centre", "side", side_k), ("front", "cap", cap_k_front),
-                        ("back", "cap", cap_k_back)):
-        v = velocities[key]
-        vt = np.sum(v * t, axis=-1)
-        vn_vec = v - vt[:, None] * t
-        vn = np.linalg.norm(vn_vec, axis=-1)
-        speed = np.hypot(vt, vn)
-        psi = np.arctan2(vn, np.abs(vt))
-        reg = speed / np.sqrt(speed * speed + v_eps * v_eps)
-        if law == "side":
-            f_axis, f_normal = medium.side.parallel(psi), medium.side.perpendicular(psi)
-            lead = np.ones_like(vt)
-        else:
-            cap_arg = 0.5 * math.pi - psi
-            f_axis, f_normal = medium.cap.perpendicular(cap_arg), medium.cap.parallel(cap_arg)
-            # a front face leads when moving forward (v_t > 0), a back face when moving backward;
-            # smoothed over |v_t| < v_eps like the speed regularisation
-            sign = 1.0 if key == "front" else -1.0
-            lead = 0.5 * (1.0 + sign * vt / np.sqrt(vt * vt + v_eps * v_eps))
-        unit_n = np.divide(vn_vec, vn[:, None], out=np.zeros_like(vn_vec), where=vn[:, None] > 0)
-        f = -(f_axis * np.sign(vt))[:, None] * t - f_normal[:, None] * unit_n
-        out.append((k * reg * lead)[:, None] * f)
-    return tuple(out)
+    e = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
+    v = np.asarray(velocities, dtype=float)
+    u = np.sum(v * e, axis=-1)
+    w = v - u[:, None] * e
+    m = np.linalg.norm(w, axis=-1)
+    speed = np.hypot(u, m)
+    q = 1.0 / np.sqrt(speed * speed + v_eps * v_eps)
+
+    def force(law, k):
+        return -k[:, None] * (law.alpha[:, None] * e + law.beta[:, None] * w)
+
+    side = force(side_law(u, m, speed, q, medium.side), side_k)
+    cap = cap_law(u, m, speed, q, medium.cap)
+    front = force(cap, cap_k_front * (u > 0))
+    back = force(cap, cap_k_back * (u < 0))
+    return side, front, back
 
 
 @dataclasses.dataclass
@@ -160,14 +157,10 @@ class InertiaFreeResult:
     recoil: bool
 
 
-def _point_velocities(u, centres, fronts, backs, dcentres, dfronts, dbacks):
+def _centre_velocities(u, centres, dcentres):
+    """Shape-frame velocities of the segment centres for body velocity u = (u_x, u_y, omega)."""
     ux, uy, om = u
-
-    def vel(p, dp):
-        return np.stack([ux - om * p[:, 1], uy + om * p[:, 0]], axis=-1) + dp
-
-    return {"centre": vel(centres, dcentres), "front": vel(fronts, dfronts),
-            "back": vel(backs, dbacks)}
+    return np.stack([ux - om * centres[:, 1], uy + om * centres[:, 0]], axis=-1) + dcentres
 
 
 def _net_wrench(forces, points):
@@ -217,12 +210,12 @@ def swim(body: PlanarBody, joint_angles: Callable[[float], np.ndarray], frequenc
         plus = planar_shape(body, joint_angles(t + h))
         minus = planar_shape(body, joint_angles(t - h))
         centres, angles, fronts, backs = pts
-        d = [(plus[k] - minus[k]) / (2 * h) for k in (0, 2, 3)]
+        dcentres = (plus[0] - minus[0]) / (2 * h)
         points = (centres, fronts, backs)
 
         def residual(x):
             u = x if recoil else np.array([x[0], 0.0, 0.0])
-            vel = _point_velocities(u, centres, fronts, backs, *d)
+            vel = _centre_velocities(u, centres, dcentres)
             f = point_forces(vel, angles, side_k, front_a * cap_scale, back_a * cap_scale, med,
                              v_eps)
             w = _net_wrench(f, points)

@@ -77,3 +77,40 @@ def rft_figure(medium="glass-3mm-lp", n_points: int = 100, curves=None):
     ax_spc.set_title(f"RFT, {med.name} (figure 7a)", fontsize=9)
     fig.tight_layout()
     return fig, curves
+
+
+def swim_figure(result, midlines_per_cycle: int = 4):
+    """Trajectory and midlines of a swimming run (top view), and forward position vs time.
+
+    Returns the figure. Midlines are drawn ``midlines_per_cycle`` times per cycle over the
+    averaging window; the centre-of-mass path over the whole run.
+    """
+    p = result.parameters
+    fig, (ax_top, ax_x) = plt.subplots(1, 2, figsize=(11, 4),
+                                       gridspec_kw={"width_ratios": [2.2, 1]})
+    lines = result.world_midlines()
+    t = result.time
+    samples_per_cycle = max(1, int(round(1.0 / (p["frequency"] * (t[1] - t[0])))))
+    stride = max(1, samples_per_cycle // midlines_per_cycle)
+    in_window = np.flatnonzero(t >= result.window[0] - 1e-9)[::stride]
+    cmap = plt.get_cmap("viridis")
+    for j, k in enumerate(in_window):
+        ax_top.plot(lines[k, :, 0] * 100, lines[k, :, 1] * 100, color=cmap(j / len(in_window)),
+                    lw=1.2)
+        ax_top.plot(lines[k, 0, 0] * 100, lines[k, 0, 1] * 100, "o", ms=2.5,
+                    color=cmap(j / len(in_window)))
+    ax_top.plot(result.com[:, 0] * 100, result.com[:, 1] * 100, "k-", lw=1, label="centre of mass")
+    ax_top.set_aspect("equal")
+    ax_top.set_xlabel("x (cm)")
+    ax_top.set_ylabel("y (cm)")
+    ax_top.legend(fontsize=7, loc="upper left")
+    ax_top.set_title(f"{p['body']} ({p['shape']}, N = {p['n_segments']}) in {p['medium']}: "
+                     f"A/lambda = {p['a_over_lambda']:g}, f = {p['frequency']:g} Hz, "
+                     f"eta = {result.eta:.3f}", fontsize=9)
+    ax_x.plot(t, result.com[:, 0] * 100, "k-")
+    ax_x.axvspan(*result.window, color="0.9", label="averaging window")
+    ax_x.set_xlabel("t (s)")
+    ax_x.set_ylabel("CoM x (cm)")
+    ax_x.legend(fontsize=7)
+    fig.tight_layout()
+    return fig

@@ -72,12 +72,15 @@ ROBOT_BED_SIZE = (110.0 * _CM, 40.0 * _CM, 14.0 * _CM)
 
 # --- servo gains (our design, not in the paper) ------------------------------------------------
 # Sandfish: granular joint torques are of order 0.01-0.05 N m (body forces ~0.1 N per segment);
-# the eq. 4.1 joint amplitude at A/lambda = 0.22 is 0.17 rad. kp = 10 N m/rad keeps the static
-# deflection under 0.05 N m at 5 mrad (3 % of the amplitude). kv = 0.01 N m s/rad makes the
-# servo time constant kv/kp = 1 ms (phase lag 1.3 % of a 2 Hz cycle); it also keeps the
-# semi-implicit step stable for every segment inertia, however small, when dt < 2 kv/kp = 2 ms.
-SANDFISH_KP = 10.0
-SANDFISH_KV = 0.01
+# the eq. 4.1 joint amplitude at A/lambda = 0.22 is 0.17 rad. kp = 100 N m/rad keeps the static
+# deflection under 0.05 N m at 0.5 mrad (0.3 % of the amplitude). Measured (tests/test_swim.py):
+# at kp = 10 the deflection alone lowered the uniform body's eta by 1.5 % against the exact
+# commanded shape; at kp = 100 the difference is 0.15 %, at kp = 1000 the same. kv = 0.1 N m s/rad
+# makes the servo time constant kv/kp = 1 ms; sandfish.swim commands beta + (kv/kp) beta' so the
+# damping adds no phase lag. The semi-implicit step is stable for every segment inertia,
+# however small, when dt < 2 kv/kp = 2 ms.
+SANDFISH_KP = 100.0
+SANDFISH_KV = 0.1
 # No physiological limit is given; +-90 degrees is far above what eq. 4.1 needs at the
 # largest A/lambda of table S1 (0.53): 0.41 rad.
 SANDFISH_JOINT_RANGE = math.radians(90.0)
