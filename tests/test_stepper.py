@@ -100,6 +100,12 @@ def test_mujoco_warning_raises_and_leaves_no_callback(stepper_cls):
     assert mujoco.get_mjcb_passive() is None
 
 
+def test_same_inputs_give_bit_identical_runs():
+    runs = [_displacement(ImplicitStepper, 0.01, shape="tapered")[1] for _ in range(2)]
+    np.testing.assert_array_equal(runs[0].qpos, runs[1].qpos)
+    np.testing.assert_array_equal(runs[0].qvel, runs[1].qvel)
+
+
 def test_nan_state_raises_at_once():
     chain, data, granular = _setup()
     data.qvel[0] = np.nan
@@ -174,11 +180,11 @@ def test_servo_tracking_error_under_granular_load_is_bounded(body, bound):
 
     ImplicitStepper(chain.model, data, granular).run(1.0 / FREQ[body], chain.gait, track)
     amplitude = np.max(np.abs(chain.gait(np.linspace(0, 1 / FREQ[body], 50))))
-    # Measured (one cycle, default dt, the paper's media): sandfish max error 5.6 % of the joint
-    # amplitude (kp = 10 N m/rad, kv = 0.01: the 1 ms servo lag alone is 1.3 % at the peak joint
-    # rate; the rest is deflection under granular torque), robot 1.3 % (kp = 50). The bounds
-    # (8 %, 5 %) leave room for other gaits and media yet stay far below the 30 % deviation the
-    # paper reports for its real robot (section 4.2).
+    # Measured (one cycle, default dt, the paper's media, the models' servos): sandfish max
+    # error 1.9 % of the joint amplitude (kp = 100 N m/rad, kv = 0.1; it was 5.6 % at kp = 10,
+    # kv = 0.01), robot 1.3 % (kp = 50, kv = 0.1, torque limit 2.9 N m). The bounds (8 %, 5 %)
+    # leave room for servo retuning yet stay far below the 30 % deviation the paper reports for
+    # its real robot (section 4.2).
     assert max(errors) < bound * amplitude
 
 
