@@ -237,3 +237,12 @@ def test_bad_parameters_raise_value_error_naming_them(kwargs, message):
         models.body_spec(**kwargs)
     with pytest.raises(ValueError, match=message):
         models.build_model(**kwargs)
+
+
+def test_tapered_body_starts_the_largest_gait_from_straight_without_warnings():
+    # Guards the spine armature: without it the 0.011 g tail tip segment trips MuJoCo's
+    # unstable-acceleration check on the very first mj_step at kp = 100.
+    model = models.build_model("sandfish", shape="tapered")
+    t = np.arange(1, 2001) * model.opt.timestep
+    q = _step_tracking(model, kinematics.sandfish_joint_angles(t, 0.53, 2.0, 50))
+    assert np.all(np.isfinite(q))

@@ -10,10 +10,10 @@
         <geom type="box" rgba="0.72 0.58 0.40 1" />
       </default>
       <default class="spine">
-        <joint type="hinge" axis="0 0 1" range="-1.570796327 1.570796327" />
+        <joint type="hinge" axis="0 0 1" range="-1.570796327 1.570796327" armature="1e-08" />
       </default>
       <default class="servo">
-        <position kp="10" kv="0.01" ctrlrange="-1.570796327 1.570796327" />
+        <position kp="100" kv="0.1" ctrlrange="-1.570796327 1.570796327" />
       </default>
       <default class="marker">
         <site type="sphere" size="0.0024" />

@@ -81,6 +81,13 @@ ROBOT_BED_SIZE = (110.0 * _CM, 40.0 * _CM, 14.0 * _CM)
 # however small, when dt < 2 kv/kp = 2 ms.
 SANDFISH_KP = 100.0
 SANDFISH_KV = 0.1
+# Joint armature (our regulariser, not in the paper): the tapered body's tail-tip segment weighs
+# 0.011 g (2e-11 kg m^2 about its joint), so at kp = 100 a commanded step of a few mrad gives an
+# explicit acceleration MuJoCo flags as unstable (mjWARN_BADQACC) before the implicit step can
+# act. 1e-8 kg m^2 per spine joint lets plain mj_step start the largest gait of table S1
+# (A/lambda = 0.53) from the straight pose up to kp = 1000 (measured; 3e-9 fails there, 0 fails
+# at kp = 30). Its inertial torque, ~3e-7 N m at 2 Hz, is 1e-5 of the granular joint torques.
+SANDFISH_ARMATURE = 1e-8
 # No physiological limit is given; +-90 degrees is far above what eq. 4.1 needs at the
 # largest A/lambda of table S1 (0.53): 0.41 rad.
 SANDFISH_JOINT_RANGE = math.radians(90.0)

@@ -58,7 +58,10 @@ def _defaults(root: ET.Element, spec: BodySpec) -> None:
     ET.SubElement(granular, "geom", {"type": "box", "rgba": body_rgba})
     spine = ET.SubElement(top, "default", {"class": "spine"})
     r = spec.servo.ctrl_range
-    ET.SubElement(spine, "joint", {"type": "hinge", "axis": "0 0 1", "range": _vec(-r, r)})
+    joint = {"type": "hinge", "axis": "0 0 1", "range": _vec(-r, r)}
+    if spec.servo.armature > 0.0:
+        joint["armature"] = _num(spec.servo.armature)
+    ET.SubElement(spine, "joint", joint)
     servo = ET.SubElement(top, "default", {"class": "servo"})
     attrs = {"kp": _num(spec.servo.kp), "kv": _num(spec.servo.kv), "ctrlrange": _vec(-r, r)}
     if spec.servo.torque_limit is not None:

@@ -42,7 +42,9 @@ def _common_steps(spec: BodySpec, head_drag: str | None = None) -> list[str]:
     return [
         "**Joints.** Hinge `joint_{i}` about local z joins `segment_{i}` (parent) to "
         "`segment_{i+1}` (child) at the child's front end; a positive angle turns the child "
-        f"counter-clockwise about +z. Range +-{_g(math.degrees(s.ctrl_range))} deg.",
+        f"counter-clockwise about +z. Range +-{_g(math.degrees(s.ctrl_range))} deg"
+        + (f"; armature {_g(s.armature)} kg m^2 (a regulariser for the lightest segments, "
+           "see `constants.py`)." if s.armature > 0 else "."),
         f"**Servos.** Position actuator `motor_{{i}}` (class `servo`) on every joint: kp = "
         f"{_g(s.kp)} N m/rad, kv = {_g(s.kv)} N m s/rad (time constant kv/kp = "
         f"{_g(s.time_constant * 1e3)} ms); ctrlrange +-{_g(s.ctrl_range)} rad"

@@ -41,7 +41,8 @@ def sandfish_spec(n_segments: int | None = None, shape: str | None = None,
                   mass: float = C.SANDFISH_MASS, height: float = C.SANDFISH_HEIGHT,
                   max_width: float = C.SANDFISH_MAX_WIDTH, head_drag: float | None = None,
                   kp: float = C.SANDFISH_KP, kv: float = C.SANDFISH_KV,
-                  joint_range: float = C.SANDFISH_JOINT_RANGE) -> BodySpec:
+                  joint_range: float = C.SANDFISH_JOINT_RANGE,
+                  armature: float = C.SANDFISH_ARMATURE) -> BodySpec:
     """The sandfish as a :class:`BodySpec`.
 
     Args:
@@ -55,6 +56,7 @@ def sandfish_spec(n_segments: int | None = None, shape: str | None = None,
       head_drag: leading-face drag factor in [0, 10]; default 1.0 uniform, 0.3 tapered.
       kp, kv: servo gains, N m/rad in (0, 1e6] and N m s/rad in [0, 1e6].
       joint_range: largest joint angle, rad in (0, pi].
+      armature: joint armature, kg m^2 in [0, 1] (default 1e-8, see ``constants``).
     """
     n = check_segments(C.SANDFISH_SEGMENTS if n_segments is None else n_segments)
     shape = "uniform" if shape is None else shape
@@ -68,7 +70,8 @@ def sandfish_spec(n_segments: int | None = None, shape: str | None = None,
     drag = C.HEAD_DRAG[shape] if head_drag is None else check_positive(
         "head_drag", head_drag, 10.0, allow_zero=True)
     servo = ServoSpec(kp=check_positive("kp", kp, 1e6), kv=check_positive("kv", kv, 1e6, True),
-                      ctrl_range=check_positive("joint_range", joint_range, np.pi))
+                      ctrl_range=check_positive("joint_range", joint_range, np.pi),
+                      armature=check_positive("armature", armature, 1.0, allow_zero=True))
     seg_len = np.full(n, length / n)
     if shape == "uniform":
         widths = np.full(n, max_width)

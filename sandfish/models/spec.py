@@ -56,6 +56,7 @@ class ServoSpec:
       torque_limit: largest torque magnitude, N m, or None for unlimited (forcerange).
       speed_limit: rated no-load speed, rad/s, or None. MuJoCo's position actuator cannot cap
         speed; :func:`sandfish.models.check_gait_speed` checks a gait against it.
+      armature: rotor inertia added to each joint, kg m^2 (joint ``armature``).
     """
 
     kp: float
@@ -63,6 +64,7 @@ class ServoSpec:
     ctrl_range: float
     torque_limit: float | None = None
     speed_limit: float | None = None
+    armature: float = 0.0
 
     @property
     def time_constant(self) -> float:
