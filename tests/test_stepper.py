@@ -83,12 +83,16 @@ def test_implicit_matches_explicit_reference_at_tiny_dt():
     assert np.max(np.abs(imp_data.qpos - ref_data.qpos)) < 1e-3
 
 
-def test_explicit_reference_is_inaccurate_at_1e_4():
-    """Why the implicit step: the same 0.02 s with the granular force explicit at dt = 1e-4."""
-    reference, _ = _displacement(ExplicitStepper, 0.02, dt=2e-6)
-    explicit, _ = _displacement(ExplicitStepper, 0.02, dt=1e-4)
-    # Measured 5.4 % off (implicit at the same dt: 0.4 %). More than 2 % shows the gap.
-    assert np.linalg.norm(explicit - reference) > 0.02 * np.linalg.norm(reference)
+def test_implicit_stays_accurate_where_explicit_does_not():
+    """Why the implicit step: one cycle at dt = 1e-3 with the granular force implicit or not."""
+    reference, _ = _displacement(ImplicitStepper, 0.5, dt=5e-5)  # converged to ~0.1 %
+    implicit, _ = _displacement(ImplicitStepper, 0.5, dt=1e-3)
+    explicit, _ = _displacement(ExplicitStepper, 0.5, dt=1e-3)
+    scale = np.linalg.norm(reference)
+    # Measured: implicit 2.4 % off, explicit 53 % off (the first-order implicit error grows
+    # linearly in dt; the explicit one is an instability of the near-rest granular damping).
+    assert np.linalg.norm(implicit - reference) < 0.05 * scale
+    assert np.linalg.norm(explicit - reference) > 0.2 * scale
 
 
 @pytest.mark.parametrize("stepper_cls", [ImplicitStepper, ExplicitStepper])
