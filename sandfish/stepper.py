@@ -1,23 +1,25 @@
 """The stable step: granular force and joint servos treated implicitly, plus the explicit reference.
 
-Why: the 16 g, 50-segment sandfish has 0.32 g segments, a regularised granular force that acts
-like a ~650 N s/m damper per segment near rest, and stiff position servos. Forces written to
-``xfrc_applied`` and MuJoCo's own ``mj_step`` blow up within a few steps at dt = 1e-4 and need
-dt <= 4e-6. :class:`ImplicitStepper` linearises the granular force (``D = -dF/dv`` per force
-point, :mod:`sandfish.granular`) and the servos (``Kp``, ``Kv``) and solves, per step::
+Why: the 16 g, 50-segment sandfish has 0.32 g segments (the tapered tips far less), and the
+regularised granular force acts like a ~100-650 N s/m damper per segment near rest. Treated
+explicitly (a ``mjcb_passive`` callback and MuJoCo's ``mj_step``) it is accurate only at small
+dt: with the project's models (implicitfast, servo kv) one gait cycle at dt = 1e-4 is 0.7 %
+(uniform) / 2 % (tapered) off the converged result and at dt = 1e-3 53 % / 155 % off.
+:class:`ImplicitStepper` linearises the granular force (``D = -dF/dv`` per force point,
+:mod:`sandfish.granular`) and the servos (``Kp``, ``Kv``) and solves, per step::
 
-    (M + dt (K + Kv) + dt^2 Kp) dv = dt f - dt^2 Kp v,    K = sum J^T D J
+    (M + dt (K + Kv) + dt^2 Kp) dv = dt (f + Q) - dt^2 Kp v,    K = sum J^T D J
 
-with MuJoCo's mass matrix, bias, passive and actuator forces (``f = qfrc_smooth`` of
-``mj_forward`` plus the granular generalised force), then ``v += dv`` and ``q`` by
-``mj_integratePos(q, v, dt)``. ``Kp``, ``Kv`` come from position-actuator gain/bias
-parameters (zero for a servo saturated at its ``forcerange``) plus joint stiffness and damping.
+with MuJoCo's mass matrix and forces (``f = qfrc_smooth`` of ``mj_forward``: bias, passive,
+actuator, applied) and the granular generalised force ``Q``, then ``v += dv`` and
+``q = mj_integratePos(q, v, dt)`` (semi-implicit Euler, first order). ``Kp``, ``Kv`` come from
+position-actuator bias parameters (zero for a servo at its ``forcerange``) plus joint stiffness
+and damping. At dt = 1e-4 a cycle is within 0.1 % of dt = 5e-5, and dt = 1e-3 within 2.4 %.
 
-:class:`ExplicitStepper` is the reference the tests compare against at a tiny dt: the granular
-force as a ``mjcb_passive`` callback (:func:`granular_callback`) and MuJoCo's ``mj_step``.
+:class:`ExplicitStepper` is the reference the tests compare against at a tiny dt.
 
 Both raise :class:`SimulationError` on NaN/Inf state or any MuJoCo warning (never a silent
-reset). Bodies have no contacts: the bed is a force field, not a geom.
+reset). Bodies have no contacts or active joint limits: the bed is a force field, not a geom.
 """
 
 from __future__ import annotations
