@@ -1,10 +1,11 @@
 """The stable step: granular force and joint servos treated implicitly, plus the explicit reference.
 
 Why: the 16 g, 50-segment sandfish has 0.32 g segments (the tapered tips far less), and the
-regularised granular force acts like a ~100-650 N s/m damper per segment near rest. Treated
-explicitly (a ``mjcb_passive`` callback and MuJoCo's ``mj_step``) it is accurate only at small
-dt: with the project's models (implicitfast, servo kv) one gait cycle at dt = 1e-4 is 0.7 %
-(uniform) / 2 % (tapered) off the converged result and at dt = 1e-3 53 % / 155 % off.
+regularised granular force acts like a ~150 N s/m damper per segment near rest (F_perp / v_eps,
+3 mm LP, v_eps = 2 mm/s). Treated explicitly (a ``mjcb_passive`` callback and MuJoCo's
+``mj_step``) it is accurate only at small dt: with the project's models (implicitfast, servo
+kv) one gait cycle at dt = 1e-4 is 0.7 % (uniform) / 2 % (tapered) off the converged result,
+and at dt = 1e-3 53 % / 155 % off.
 :class:`ImplicitStepper` linearises the granular force (``D = -dF/dv`` per force point,
 :mod:`sandfish.granular`) and the servos (``Kp``, ``Kv``) and solves, per step::
 
