@@ -1,7 +1,8 @@
 """Cost of the granular force and the implicit step, as a ratio to a bare ``mj_step``.
 
 For each body (sandfish 50 segments, uniform and tapered; robot 7 segments) the model starts on
-its gait's t = 0 shape, and blocks of steps are timed from that same state (best of repeats):
+its gait's t = 0 shape, and blocks of steps are timed from that same state, all methods in
+interleaved rounds (best of rounds):
 
 * bare ``mj_step`` of the model (its own implicitfast integrator, no granular force);
 * ``mj_step`` with the granular force in the ``mjcb_passive`` callback (numba kernel, and the
@@ -45,20 +46,17 @@ def _start(body: str, shape: str | None):
     return spec, model, data
 
 
-def _per_step(step, data, state, steps: int, repeats: int) -> float:
-    """Best mean seconds per call of ``step()`` over ``repeats`` blocks started at ``state``."""
-    best = float("inf")
-    for _ in range(repeats):
-        data.qpos[:], data.qvel[:], data.time = state[0], state[1], 0.0
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            step()
-        best = min(best, (time.perf_counter() - t0) / steps)
-    return best
+def _block(step, data, state, steps: int) -> float:
+    """Mean seconds per ``step()`` over one block started at ``state``."""
+    data.qpos[:], data.qvel[:], data.time = state[0], state[1], 0.0
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        step()
+    return (time.perf_counter() - t0) / steps
 
 
 def run(quick: bool = False) -> list[Row]:
-    steps, repeats = (200, 3) if quick else (1000, 5)
+    steps, repeats = (200, 3) if quick else (1000, 7)
     rows = []
     for body, shape, medium in _CASES:
         rows.extend(_case(body, shape, medium, steps, repeats))
@@ -66,26 +64,42 @@ def run(quick: bool = False) -> list[Row]:
 
 
 def _case(body, shape, medium, steps, repeats) -> list[Row]:
-    rows = []
+    """Time every method in interleaved rounds (best of rounds), so load drift hits all alike."""
     spec, model, data = _start(body, shape)
     state = (data.qpos.copy(), data.qvel.copy())
     label = f"{body} {shape or 'box'} N={spec.n_segments}"
-    bare = _per_step(lambda: mujoco.mj_step(model, data), data, state, steps, repeats)
-    rows.append(Row("granular", f"{label}: bare mj_step", bare * 1e6, "us/step",
-                    "model's implicitfast, no granular force"))
-    for backend in ("numba", "numpy"):
-        granular = GranularForce(model, medium, spec.burial_depth, backend=backend)
-        with granular_callback(granular):
-            cost = _per_step(lambda: mujoco.mj_step(model, data), data, state, steps,
-                             repeats)
-        rows.append(Row("granular", f"{label}: mj_step + passive callback ({backend})",
-                        cost / bare, "x bare", f"{cost * 1e6:.1f} us/step; explicit path"))
-        stepper = ImplicitStepper(model, data, granular)
-        cost = _per_step(stepper.step, data, state, steps, repeats)
-        rows.append(Row("granular", f"{label}: ImplicitStepper.step ({backend})",
-                        cost / bare, "x bare", f"{cost * 1e6:.1f} us/step; dt = {DEFAULT_DT}"))
-    granular = GranularForce(model, medium, spec.burial_depth)
-    cost = _per_step(lambda: granular.generalized(data), data, state, steps, repeats)
-    rows.append(Row("granular", f"{label}: force + stiffness kernel alone (numba)",
-                    cost / bare, "x bare", f"{cost * 1e6:.1f} us/call"))
+    forces = {b: GranularForce(model, medium, spec.burial_depth, backend=b)
+              for b in ("numba", "numpy")}
+    steppers = {b: ImplicitStepper(model, data, g) for b, g in forces.items()}
+
+    def bare():
+        mujoco.mj_step(model, data)
+
+    methods = {"bare": (bare, None)}
+    for b in ("numba", "numpy"):
+        methods[f"callback {b}"] = (bare, forces[b])
+        methods[f"implicit {b}"] = (steppers[b].step, None)
+    methods["kernel"] = (lambda: forces["numba"].generalized(data), None)
+    best = dict.fromkeys(methods, float("inf"))
+    for _ in range(repeats):
+        for name, (step, callback_force) in methods.items():
+            if callback_force is None:
+                cost = _block(step, data, state, steps)
+            else:
+                with granular_callback(callback_force):
+                    cost = _block(step, data, state, steps)
+            best[name] = min(best[name], cost)
+    ref = best["bare"]
+    rows = [Row("granular", f"{label}: bare mj_step", ref * 1e6, "us/step",
+                "model's implicitfast, no granular force")]
+    for b in ("numba", "numpy"):
+        cost = best[f"callback {b}"]
+        rows.append(Row("granular", f"{label}: mj_step + passive callback ({b})", cost / ref,
+                        "x bare", f"{cost * 1e6:.1f} us/step; explicit path"))
+        cost = best[f"implicit {b}"]
+        rows.append(Row("granular", f"{label}: ImplicitStepper.step ({b})", cost / ref,
+                        "x bare", f"{cost * 1e6:.1f} us/step; dt = {DEFAULT_DT}"))
+    cost = best["kernel"]
+    rows.append(Row("granular", f"{label}: force + stiffness kernel alone (numba)", cost / ref,
+                    "x bare", f"{cost * 1e6:.1f} us/call"))
     return rows
