@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 
-TOPICS = ("rft", "granular")
+TOPICS = ("rft", "granular", "dem")
 
 
 @dataclasses.dataclass

@@ -26,8 +26,10 @@ class DemPreset:
         (0.19 ms for 3 mm glass, 0.75 ms for 6 mm plastic).
       tangential_damping: G_t, kg m^-1/2 s^-1, the slope of the viscous branch that regularises
         Coulomb friction near zero slip: |F_t| = min(mu F_n, G_t delta^(1/2) |v_t|). Chosen as
-        large as the time step allows (G_t delta^(1/2) dt / m_eff stays below 1 for the overlaps
-        of a bed), so that friction reaches mu F_n at slip speeds of a few mm/s.
+        large as the time step allows (G_t delta^(1/2) dt / m_eff, m_eff = m/7 with rotation,
+        stays below 2 for the overlaps of a bed), so that friction reaches mu F_n at slip speeds
+        of ~1 cm/s. With 150 instead of 250 (3 mm glass) the drag force at 10 cm/s fell 16 %
+        below that at 20 cm/s; with 250 the two agree within 5 %.
       skin: neighbour-list skin, m.
       wall_friction: Coulomb coefficient between grains and the container walls (the paper does
         not give one; we take mu_pp, the walls being lined with the same material).
@@ -60,14 +62,14 @@ PRESETS: dict[str, DemPreset] = {
     "glass-3mm": DemPreset(
         grains=GRAINS["glass-3mm"],
         dt=2e-5,
-        tangential_damping=150.0,
+        tangential_damping=250.0,
         skin=0.3e-3,
         prep={"lp": (1.0, 0.0), "cp": (0.15, 0.0)},
     ),
     "plastic-6mm": DemPreset(
         grains=GRAINS["plastic-6mm"],
         dt=7e-5,
-        tangential_damping=50.0,
+        tangential_damping=100.0,
         skin=0.6e-3,
         prep={"lp": (1.0, 0.0), "cp": (0.15, 0.0)},
     ),

@@ -1,0 +1,71 @@
+"""DEM benchmark: particle-steps per second of sandfish.dem and of LIGGGHTS on one settled bed.
+
+The bed: ~20,000 bidisperse 3 mm glass grains poured and settled by :func:`pour_bed`
+(12 x 12 cm footprint), stepped at dt = 1e-5 s with the same contact law in both engines
+(LIGGGHTS ``hertz/stiffness``, no tangential history). Runs are interleaved (ours 1 thread,
+LIGGGHTS 1 rank, ours 2 threads, LIGGGHTS 2 ranks, repeated) and reported as rates and ratios.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+
+from sandfish.bench import Row
+from sandfish.dem.bed import pour_bed
+from sandfish.dem.engine import DemSystem
+from sandfish.dem.liggghts import loop_time, run_liggghts, write_deck
+
+DT = 1e-5  # s, the issue's benchmark step
+
+
+def _bed(quick: bool) -> DemSystem:
+    bed = pour_bed("glass-3mm", (0.12, 0.12), 0.0395 if not quick else 0.02, "lp", seed=0,
+                   max_settle_time=0.3)
+    s = bed.system
+    s.dt = DT
+    return s
+
+
+def _ours(system: DemSystem, steps: int, threads: int) -> float:
+    numba.set_num_threads(threads)
+    system.step(10)  # compiled, neighbour list warm
+    t0 = time.perf_counter()
+    system.step(steps)
+    return system.n * steps / (time.perf_counter() - t0)
+
+
+def _liggghts(system: DemSystem, steps: int, ranks: int, folder: Path) -> float:
+    deck = write_deck(folder / f"r{ranks}", system, 10, steps, sample_every=steps)
+    seconds, _, nsteps, atoms = loop_time(run_liggghts(deck, ranks=ranks))[-1]
+    return atoms * nsteps / seconds
+
+
+def run(quick: bool) -> list[Row]:
+    system = _bed(quick)
+    steps = 200 if quick else 1000
+    max_threads = min(2, numba.config.NUMBA_NUM_THREADS)
+    rates: dict[str, list[float]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(1 if quick else 2):
+            rates.setdefault("ours-1", []).append(_ours(system, steps, 1))
+            rates.setdefault("lig-1", []).append(_liggghts(system, steps, 1, Path(tmp)))
+            rates.setdefault(f"ours-{max_threads}", []).append(
+                _ours(system, steps, max_threads))
+            rates.setdefault("lig-2", []).append(_liggghts(system, steps, 2, Path(tmp)))
+    numba.set_num_threads(max_threads)
+    best = {k: max(v) for k, v in rates.items()}
+    note = f"{system.n} grains, dt {DT} s, {steps} steps, best of {len(rates['ours-1'])}"
+    rows = [Row("dem", "sandfish.dem, 1 thread", best["ours-1"], "particle-steps/s", note),
+            Row("dem", f"sandfish.dem, {max_threads} threads", best[f"ours-{max_threads}"],
+                "particle-steps/s", note),
+            Row("dem", "LIGGGHTS 3.8, 1 rank", best["lig-1"], "particle-steps/s", note),
+            Row("dem", "LIGGGHTS 3.8, 2 ranks", best["lig-2"], "particle-steps/s", note),
+            Row("dem", "ratio ours(1 thread) / LIGGGHTS(1 rank)",
+                best["ours-1"] / best["lig-1"], "x", "goal >= 1.5"),
+            Row("dem", f"ratio ours({max_threads} threads) / LIGGGHTS(2 ranks)",
+                best[f"ours-{max_threads}"] / best["lig-2"], "x", "goal >= 1")]
+    return rows

@@ -1,0 +1,121 @@
+"""Rod drag in a tiny settled bed: overlap, speed independence, depth, psi, fit, LIGGGHTS.
+
+One loosely packed 3 mm glass bed (~8,000 grains, 8.4 x 6.4 x 4.5 cm) is poured once for the
+module; every drag runs on a copy of it (2 cm of travel, steady-state mean over the last cm).
+"""
+
+import json
+import math
+import shutil
+
+import numpy as np
+import pytest
+
+from sandfish.cli import main as cli_main
+from sandfish.dem.rod_drag import MODES, drag_once, prepare_bed, read_csv, write_csv
+
+CFG = MODES["tiny"]
+
+
+@pytest.fixture(scope="module")
+def bed():
+    return prepare_bed(CFG)
+
+
+@pytest.fixture(scope="module")
+def drags(bed):
+    """psi (deg) -> result at the tiny mode's depth and speed."""
+    return {psi: drag_once(bed, CFG, psi) for psi in (0.0, 45.0, 90.0)}
+
+
+def test_settled_bed_overlap_and_packing(bed):
+    # Table S1 note: hardness chosen so that overlap < 0.4 % of the radius. In our 4.5 cm bed
+    # 99 % of the grains are below it; the few above are on the floor under the full column,
+    # where force chains concentrate the weight (overlap grows as load^(2/3)): we allow them
+    # 0.6 %. (The paper's 17 cm bed would press the bottom grains ~2.4x harder.)
+    ratio = bed.system.overlaps() / bed.system.rad
+    assert np.percentile(ratio, 99) < 0.004, np.percentile(ratio, 99)
+    assert ratio.max() < 0.006, ratio.max()
+    # The LP protocol lands within 0.02 of phi = 0.60 (no static friction: beds creep denser,
+    # see sandfish.dem.bed); it must stay a loose random packing, below the CP target + 0.01.
+    assert 0.58 < bed.volume_fraction < 0.63, bed.volume_fraction
+
+
+def test_force_speed_independent(bed, drags):
+    # Paper section 5.1: granular drag is speed independent below ~40 cm/s. Tolerance 10 %
+    # (the issue's), against a combined standard error of the two means of ~7 %.
+    slow = drag_once(bed, CFG, 90.0, speed=0.1)
+    fast = drags[90.0]
+    assert abs(slow.side_perp_N - fast.side_perp_N) / fast.side_perp_N < 0.10, (slow, fast)
+
+
+def test_force_grows_linearly_with_depth(bed, drags):
+    depths = [0.018, CFG.depth, 0.032]
+    forces = [drag_once(bed, CFG, 90.0, depth=depths[0]).side_perp_N, drags[90.0].side_perp_N,
+              drag_once(bed, CFG, 90.0, depth=depths[2]).side_perp_N]
+    assert forces[0] < forces[1] < forces[2], forces
+    slope, intercept = np.polyfit(depths, forces, 1)
+    pred = np.polyval([slope, intercept], depths)
+    r2 = 1 - np.sum((forces - pred) ** 2) / np.sum((forces - np.mean(forces)) ** 2)
+    # ~linear: a straight line explains 95 % of the variation, and force per depth varies by
+    # less than 35 % over a factor 1.8 in depth (a quadratic law would vary by 80 %).
+    assert r2 > 0.95, (depths, forces)
+    per_depth = np.array(forces) / np.array(depths)
+    assert per_depth.max() / per_depth.min() < 1.35, per_depth
+
+
+def test_perpendicular_force_rises_to_maximum_at_90(drags):
+    f = [drags[p].side_perp_N for p in (0.0, 45.0, 90.0)]
+    assert f[0] < f[1] < f[2], f
+    # at psi = 0 the sides see no perpendicular force by symmetry; the end cap takes the load
+    assert abs(f[0]) < 0.1 * f[2]
+    assert drags[0.0].cap_perp_N > drags[90.0].cap_perp_N
+    # parallel (axial) side force is largest for motion along the axis (eq. 20 F_par)
+    assert drags[0.0].side_par_N > drags[90.0].side_par_N
+
+
+def test_cli_rod_drag_resume_fit_and_rft(tmp_path, bed, drags):
+    out = tmp_path / "tiny.csv"
+    bed.system.save(tmp_path / "tiny.csv.bed.npz", packing=bed.packing,
+                    volume_fraction=bed.volume_fraction, surface_z=bed.surface_z,
+                    settle_time=bed.settle_time)
+    write_csv(out, list(drags.values()), {"preset": "glass-3mm", "packing": "lp"})
+    assert cli_main(["dem", "rod-drag", "--mode", "tiny", "--angles", "0", "30", "45", "90",
+                     "--quiet", "--out", str(out)]) == 0
+    rows, meta = read_csv(out)
+    assert [r.psi_deg for r in rows] == [0.0, 30.0, 45.0, 90.0]
+    # resumed, not recomputed (the CSV keeps 6 significant digits)
+    assert rows[-1].side_perp_N == pytest.approx(drags[90.0].side_perp_N, rel=1e-5)
+    medium_path = tmp_path / "medium.json"
+    assert cli_main(["dem", "fit", str(out), "--out", str(medium_path)]) == 0
+    from sandfish.dem.fit import load_medium
+
+    medium = load_medium(medium_path)
+    assert medium.reference_depth == pytest.approx(CFG.depth)
+    fp, _ = medium.side_forces(math.pi / 2)
+    assert fp == pytest.approx(drags[90.0].side_perp_N, rel=0.15)
+    from sandfish import rft
+
+    eta = rft.wave_efficiency(0.22, medium, head_drag=1.0)
+    assert 0.0 < eta < 1.0
+    data = json.loads(medium_path.read_text())
+    assert data["grains"] == "glass-3mm"
+
+
+def test_liggghts_drag_matches_ours(tmp_path, bed, drags):
+    # Same bed, same rod, same contact law in LIGGGHTS 3.8: the steady-state side force must
+    # agree within 15 % or three combined standard errors, whichever is larger (the two runs
+    # start identical but granular flow is chaotic, so the samples decorrelate).
+    from sandfish.dem.liggghts import export_deck, run_deck
+
+    assert shutil.which("liggghts"), "LIGGGHTS missing: apt-get install liggghts"
+    bed_path = tmp_path / "bed.npz"
+    bed.system.save(bed_path, packing=bed.packing, volume_fraction=bed.volume_fraction,
+                    surface_z=bed.surface_z, settle_time=bed.settle_time)
+    deck = export_deck(CFG, tmp_path / "lig", 90.0, bed_path=bed_path)
+    rows, meta = read_csv(run_deck(deck))
+    ours, theirs = drags[90.0], rows[0]
+    tol = max(0.15 * ours.side_perp_N,
+              3 * math.hypot(ours.side_perp_sem_N, theirs.side_perp_sem_N))
+    assert abs(ours.side_perp_N - theirs.side_perp_N) < tol, (ours, theirs)
+    assert meta["engine"].startswith("LIGGGHTS")
