@@ -110,6 +110,17 @@ def test_same_inputs_give_bit_identical_runs():
     np.testing.assert_array_equal(runs[0].qvel, runs[1].qvel)
 
 
+def test_numpy_reference_backend_steps_the_same():
+    runs = []
+    for backend in ("numba", "numpy"):
+        chain, data, _ = _setup(shape="tapered")
+        granular = GranularForce(chain.model, "glass-3mm-lp", chain.z_surface, backend=backend)
+        ImplicitStepper(chain.model, data, granular).run(0.01, chain.gait)
+        runs.append(data.qpos.copy())
+    # Same arithmetic, different summation order: round-off only (~1e-16 per step, 100 steps).
+    np.testing.assert_allclose(runs[0], runs[1], rtol=0, atol=1e-12)
+
+
 def test_nan_state_raises_at_once():
     chain, data, granular = _setup()
     data.qvel[0] = np.nan
