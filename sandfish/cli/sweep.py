@@ -6,7 +6,7 @@ import sys
 
 from sandfish.experiments.executors import EXECUTORS
 
-DEFAULT_STORE = "results/store"
+DEFAULT_STORE = "out/store"  # /out/ is git-ignored
 
 
 def add_executor_args(p) -> None:
@@ -25,7 +25,7 @@ def add_executor_args(p) -> None:
 def register(subparsers) -> None:
     p = subparsers.add_parser("sweep", help="run a sweep config (TOML): grids of points")
     p.add_argument("config", help="sweep config, TOML ([base] kind = ..., [grid] ...)")
-    p.add_argument("--out", default="results", help="folder for the table and sidecar")
+    p.add_argument("--out", default="out/sweeps", help="folder for the table and sidecar")
     p.add_argument("--format", default="csv", choices=("csv", "parquet"))
     add_executor_args(p)
     p.set_defaults(func=_sweep)

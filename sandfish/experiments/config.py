@@ -13,8 +13,10 @@ A sweep config (TOML or a dict)::
 
 The points are the Cartesian product of the grids, in the order the grid keys are written (the
 last key varies fastest). Each point holds every parameter of its kind (defaults filled in), so
-its identity does not depend on how the config was written. Errors (unknown key, empty grid,
-value out of range, duplicate points) raise ValueError naming the key, before any point runs.
+its identity does not depend on how the config was written; the point's key also covers the
+source code of the kind's model, so results of older code are not reused. Errors (unknown key,
+empty grid, value out of range, duplicate points) raise ValueError naming the key, before any
+point runs.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import json
 import tomllib
 from pathlib import Path
 
-from sandfish.experiments.points import get_kind
+from sandfish.experiments.points import code_fingerprint, get_kind
 
 __all__ = ["SweepConfig", "Point", "load_config", "config_from_dict", "expand", "point_key",
            "derive_seed"]
@@ -52,21 +54,24 @@ class SweepConfig:
 
 @dataclasses.dataclass(frozen=True)
 class Point:
-    """One sweep point: the kind, every parameter (resolved), its seed and its key (hash)."""
+    """One sweep point: the kind, every parameter (resolved), its seed, its key (hash) and the
+    code fingerprint of its model."""
 
     kind: str
     params: dict
     seed: int
     key: str
+    code: str = ""
 
 
 def _canonical(obj) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
-def point_key(kind: str, params: dict, seed: int) -> str:
-    """16 hex digits of SHA-256 over the kind, the resolved parameters and the seed."""
-    text = _canonical({"kind": kind, "params": params, "seed": seed})
+def point_key(kind: str, params: dict, seed: int, code: str = "") -> str:
+    """16 hex digits of SHA-256 over the kind, the resolved parameters, the seed and the code
+    fingerprint of the kind's model (:func:`~sandfish.experiments.points.code_fingerprint`)."""
+    text = _canonical({"kind": kind, "params": params, "seed": seed, "code": code})
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -146,6 +151,7 @@ def load_config(path: str | Path) -> SweepConfig:
 def expand(config: SweepConfig) -> list[Point]:
     """The sweep's points in grid order (Cartesian product, last grid key fastest)."""
     kind = get_kind(config.kind)
+    code = code_fingerprint(kind.name)
     keys = list(config.grid)
     points, seen = [], {}
     for combo in itertools.product(*(config.grid[k] for k in keys)):
@@ -154,10 +160,10 @@ def expand(config: SweepConfig) -> list[Point]:
         params.update(zip(keys, combo, strict=True))
         params = kind.resolve(params)
         seed = derive_seed(config.seed, kind.name, params)
-        key = point_key(kind.name, params, seed)
+        key = point_key(kind.name, params, seed, code)
         if key in seen:
             raise ValueError(f"grid gives the same point twice ({_canonical(params)}): "
                              "remove the duplicate value")
         seen[key] = True
-        points.append(Point(kind.name, params, seed, key))
+        points.append(Point(kind.name, params, seed, key, code))
     return points

@@ -15,18 +15,27 @@ JSON-able), so it runs the same in this process, a process pool or a Dask worker
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import importlib
+import importlib.util
 import time
 from collections.abc import Callable
+from functools import cache
+from pathlib import Path
 
 from sandfish.experiments.params import Param
 from sandfish.media import medium_names
 
-__all__ = ["Kind", "KINDS", "get_kind", "evaluate", "kind_available"]
+__all__ = ["Kind", "KINDS", "get_kind", "evaluate", "kind_available", "code_fingerprint",
+           "UnsupportedParameter"]
 
 _MEDIA = tuple(medium_names())
 _BODIES = ("sandfish", "robot")
 _SHAPES = ("tapered", "uniform")
+
+
+class UnsupportedParameter(ValueError):
+    """A parameter the installed model does not take was set away from its default."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,7 +48,9 @@ class Kind:
     run: Callable[[dict, int], dict]
     resolve: Callable[[dict], dict] = lambda p: p
     seeded: bool = False
+    precheck: Callable[[dict], object] | None = None  # run on every point before any work
     module: str = ""  # imported at run time; the kind is unavailable if the import fails
+    sources: tuple[str, ...] = ()  # modules whose code the results depend on (fingerprint)
     doc: str = ""
 
 
@@ -89,7 +100,8 @@ _INERTIA_FREE_PARAMS = {
     "cycles": Param("float", 1.0, 0.0, 20.0, lo_open=True),
     "steps_per_cycle": Param("int", 100, 16, 4000),
     "head_drag": Param("float", None, 0.0, 10.0, optional=True,
-                       doc="cap-law factor of leading faces; default 0.3 tapered, 1 uniform"),
+                       doc="cap-law factor of leading faces; default the model's "
+                           "(0.3 tapered, 1 uniform)"),
 }
 
 
@@ -105,11 +117,7 @@ def _resolve_body_defaults(p: dict) -> dict:
 
 
 def _resolve_inertia_free(p: dict) -> dict:
-    p = _resolve_body_defaults(p)
-    if p["head_drag"] is None:
-        # Ref: docs/architecture.md, model contract: sandfish_head_drag 1 flat, 0.3 tapered.
-        p["head_drag"] = 0.3 if p["shape"] == "tapered" else 1.0
-    return p
+    return _resolve_body_defaults(p)
 
 
 # inertia_free.swim starts its zero-force solve from a forward speed of half the wave speed it is
@@ -152,26 +160,59 @@ def _run_inertia_free(p: dict, seed: int) -> dict:
 
 _SIMULATE_PARAMS = {
     **_SWIM_COMMON,
-    "cycles": Param("float", 3.0, 0.0, 50.0, lo_open=True),
-    "dt": Param("float", 1e-4, 0.0, 1e-2, lo_open=True, unit="s"),
+    "xi": Param("float", 1.0, 0.1, 3.0, doc="periods on the body"),
+    "frequency": Param("float", 2.0, 0.0, 20.0, lo_open=True, unit="Hz"),
+    "cycles": Param("float", 2.0, 0.5, 1000.0, doc="whole cycles averaged over"),
+    "transient_cycles": Param("float", 1.0, 0.0, 100.0, doc="start-up cycles not averaged"),
+    "dt": Param("float", 1e-4, 1e-7, 1e-3, unit="s"),
     "dive_angle_deg": Param("float", 0.0, -90.0, 90.0, unit="deg"),
     "head_stress_factor": Param("float", 1.0, 0.0, 10.0),
 }
+# Metrics that measure the run's cost, not the swimmer: kept out of the rows (they differ from
+# run to run); the record's wall_s measures the cost.
+_TIMING_METRICS = ("wall_time_s", "wall_s")
+
+
+def _simulate_kwargs(p: dict) -> dict:
+    """The keyword arguments for this ``sandfish.swim.simulate``: a parameter it does not take
+    is left out if it has its default value, and is an error otherwise."""
+    import inspect
+
+    swim = importlib.import_module("sandfish.swim")
+    accepted = inspect.signature(swim.simulate).parameters
+    kwargs = {}
+    for key, value in p.items():
+        if key in accepted:
+            kwargs[key] = value
+        elif value != _SIMULATE_PARAMS[key].default:
+            raise UnsupportedParameter(
+                f"{key} = {value!r}: sandfish.swim.simulate here does not take {key}; "
+                f"leave it at {_SIMULATE_PARAMS[key].default!r}")
+    return kwargs
 
 
 def _run_simulate(p: dict, seed: int) -> dict:
     swim = importlib.import_module("sandfish.swim")
-    res = swim.simulate(seed=seed, **p)
-    return dict(res.metrics())
+    res = swim.simulate(seed=seed, **_simulate_kwargs(p))
+    metrics = dict(res.metrics())
+    if "wavelength" not in metrics and "lambda" in metrics:
+        metrics["wavelength"] = metrics.pop("lambda")
+    return metrics
 
 
 KINDS: dict[str, Kind] = {
-    "rft": Kind("rft", _RFT_PARAMS, _run_rft, doc="sandfish.rft.solve (eq. 3.5)"),
+    "rft": Kind("rft", _RFT_PARAMS, _run_rft, sources=("sandfish.rft", "sandfish.media"),
+                doc="sandfish.rft.solve (eq. 3.5)"),
     "inertia_free": Kind("inertia_free", _INERTIA_FREE_PARAMS, _run_inertia_free,
                          _resolve_inertia_free,
+                         sources=("sandfish.inertia_free", "sandfish.kinematics", "sandfish.media",
+                                  "sandfish.rft", "sandfish.models", "sandfish.experiments.bodies",
+                                  "sandfish.experiments.points"),
                          doc="sandfish.inertia_free.swim: RFT forces, zero net force/torque"),
     "simulate": Kind("simulate", _SIMULATE_PARAMS, _run_simulate, _resolve_body_defaults,
-                     seeded=True, module="sandfish.swim",
+                     seeded=True, module="sandfish.swim", precheck=_simulate_kwargs,
+                     sources=("sandfish.swim", "sandfish.models", "sandfish.granular",
+                              "sandfish.stepper", "sandfish.kinematics", "sandfish.media"),
                      doc="sandfish.swim.simulate: the MuJoCo swimmer"),
 }
 
@@ -195,12 +236,39 @@ def kind_available(name: str) -> bool:
     return True
 
 
+def _source_files(module: str) -> list[Path]:
+    spec = importlib.util.find_spec(module)
+    if spec is None or spec.origin is None:
+        return []
+    origin = Path(spec.origin)
+    if spec.submodule_search_locations:  # a package: every .py file in it
+        return sorted(origin.parent.rglob("*.py"))
+    return [origin]
+
+
+@cache
+def code_fingerprint(kind: str) -> str:
+    """12 hex digits of SHA-256 over the source of the modules a kind's results depend on.
+
+    It is part of every point's key, so that changing the model's code makes the store compute
+    the points again instead of reusing results of the old code.
+    """
+    h = hashlib.sha256()
+    for module in get_kind(kind).sources:
+        for path in _source_files(module):
+            h.update(path.name.encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
 def evaluate(kind: str, params: dict, seed: int) -> dict:
     """Run one point: ``{"metrics": {...}, "wall_s": seconds}``. Runs in a worker process."""
     t0 = time.perf_counter()
     metrics = get_kind(kind).run(dict(params), seed)
     clean = {}
     for key, value in metrics.items():
+        if key in _TIMING_METRICS:
+            continue
         if hasattr(value, "item"):  # numpy scalar -> Python scalar (exact)
             value = value.item()
         clean[key] = value

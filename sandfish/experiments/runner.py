@@ -55,11 +55,12 @@ class SweepResult:
     complete: bool
     table: Path | None = None
     sidecar: Path | None = None
+    failures: list[tuple[dict, str]] = dataclasses.field(default_factory=list)
 
 
 def _record(point: Point, result: dict) -> dict:
     return {"key": point.key, "kind": point.kind, "params": point.params, "seed": point.seed,
-            "metrics": result["metrics"], "wall_s": result["wall_s"]}
+            "code": point.code, "metrics": result["metrics"], "wall_s": result["wall_s"]}
 
 
 def _write_outputs(config, points, records, store, out, fmt, wall_s, complete, computed):
@@ -80,6 +81,7 @@ def _write_outputs(config, points, records, store, out, fmt, wall_s, complete, c
         "versions": versions(),
         "store": str(store.root),
         "seeds": {p.key: p.seed for p in points},
+        "code_fingerprint": points[0].code if points else "",
         "table": table.name,
     }
     side = write_json_atomic(out / f"{config.name}.json", sidecar)
@@ -88,7 +90,8 @@ def _write_outputs(config, points, records, store, out, fmt, wall_s, complete, c
 
 def run_sweep(config: SweepConfig, store: str | Path | PointStore, *,
               executor: cf.Executor | None = None, out: str | Path | None = None,
-              fmt: str = "csv", progress: bool = True) -> SweepResult:
+              fmt: str = "csv", progress: bool = True,
+              allow_failures: bool = False) -> SweepResult:
     """Run ``config``, reusing the points ``store`` holds; write ``out/<name>.<fmt>`` + ``.json``.
 
     Args:
@@ -99,6 +102,8 @@ def run_sweep(config: SweepConfig, store: str | Path | PointStore, *,
       out: folder for the table and sidecar; None writes none.
       fmt: "csv" or "parquet".
       progress: show a progress bar with ETA (stderr).
+      allow_failures: a point whose model raised is reported in ``failures`` (and computed
+        again next time) instead of raising RuntimeError after the others finish.
     Raises:
       KindUnavailable: the kind's model cannot be imported and points are missing.
     """
@@ -114,6 +119,10 @@ def run_sweep(config: SweepConfig, store: str | Path | PointStore, *,
         raise KindUnavailable(f"sweep {config.name}: kind {config.kind!r} needs "
                               f"{get_kind(config.kind).module}, which cannot be imported here; "
                               f"{len(todo)} of {len(points)} points are not in the store")
+    kind = get_kind(config.kind)
+    if kind.precheck is not None:
+        for p in todo:
+            kind.precheck(p.params)  # ValueError before any work
     computed, complete, failures = 0, False, []
     bar = tqdm(total=len(points), initial=reused, desc=config.name, unit="pt",
                disable=not progress or not todo, dynamic_ncols=True)
@@ -154,11 +163,12 @@ def run_sweep(config: SweepConfig, store: str | Path | PointStore, *,
         wall = time.perf_counter() - t0
         rows, table, side = _write_outputs(config, points, records, store, out, fmt, wall,
                                            complete, computed)
-    if failures:
+    if failures and not allow_failures:
         point, err = failures[0]
         raise RuntimeError(f"sweep {config.name}: {len(failures)} point(s) failed; first "
                            f"{point.params}: {type(err).__name__}: {err}") from err
-    return SweepResult(config, rows, computed, reused, wall, complete, table, side)
+    return SweepResult(config, rows, computed, reused, wall, complete, table, side,
+                       [(p.params, f"{type(e).__name__}: {e}") for p, e in failures])
 
 
 class _borrowed:

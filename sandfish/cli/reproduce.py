@@ -1,0 +1,28 @@
+"""``sandfish reproduce [--quick]``: every figure, then REPRODUCTION.md."""
+
+from __future__ import annotations
+
+from sandfish.cli.sweep import add_executor_args
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("reproduce", help="build all figures and write REPRODUCTION.md")
+    p.add_argument("--quick", action="store_true", help="the coarse grid (minutes on 2 cores)")
+    p.add_argument("--figures", default="docs/figures", help="folder for the figures")
+    p.add_argument("--out", default="REPRODUCTION.md", help="the report")
+    p.add_argument("--no-speedup", action="store_true",
+                   help="skip measuring the 1 -> 2 worker speed-up")
+    add_executor_args(p)
+    p.set_defaults(func=_reproduce)
+
+
+def _reproduce(args) -> int:
+    from sandfish.experiments.executors import open_executor
+    from sandfish.experiments.reproduce import reproduce
+
+    with open_executor(args.executor, workers=args.workers, scheduler=args.scheduler) as ex:
+        path = reproduce(quick=args.quick, store=args.store, figures_dir=args.figures,
+                         out=args.out, executor=ex, progress=not args.no_progress,
+                         speedup=not args.no_speedup)
+    print(f"wrote {path} and the figures in {args.figures}")
+    return 0

@@ -1,0 +1,118 @@
+"""Build every figure and write REPRODUCTION.md (``sandfish reproduce``, ``make reproduce``)."""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+from sandfish.experiments import analysis
+from sandfish.experiments.config import config_from_dict
+from sandfish.experiments.figures import FIGURE_NAMES, build_figure
+from sandfish.experiments.panels import dive_values
+from sandfish.experiments.reproduction import EXTRA_SWEEPS, measure, render
+from sandfish.experiments.runner import run_sweep
+from sandfish.io import write_json_atomic, write_text_atomic
+
+__all__ = ["reproduce"]
+
+TIMING_FILE = "reproduce-timing.json"
+
+
+def _fmt(x, d=3):
+    return "not yet measured" if x is None or not math.isfinite(x) else f"{x:.{d}f}"
+
+
+def _summary(data, speedup) -> list[str]:
+    out = []
+    for label, name, where, paper in (
+            ("tapered sandfish", "sandfish-a-2hz", {"shape": "tapered"},
+             "0.23 +- 0.01, 0.41 +- 0.01 bl/cycle"),
+            ("robot", "robot-a", {}, "0.24 +- 0.01, 0.28 +- 0.01 bl/cycle")):
+        for tag, model in (("sim", "MuJoCo simulation"), ("if", "inertia-free")):
+            x, y = analysis.series(data.get(f"{name}-{tag}", []), "a_over_lambda",
+                                   "speed_per_cycle", **where)
+            a, s = analysis.cubic_peak(x, y) if x.size >= 4 else (math.nan, math.nan)
+            out.append(f"- Optimum, {label} ({model}): A/lambda = {_fmt(a)}, max speed "
+                       f"{_fmt(s)} bl/cycle (paper {paper}).")
+    for name, label in (("sandfish-xi", "sandfish"), ("robot-xi", "robot")):
+        for tag, model in (("sim", "MuJoCo simulation"), ("if", "inertia-free")):
+            x, y = analysis.series(data.get(f"{name}-{tag}", []), "xi", "speed_per_cycle")
+            best = float(x[y.argmax()]) if x.size else math.nan
+            out.append(f"- Fastest xi, {label} ({model}): {_fmt(best, 2)} on the grid "
+                       "(paper: near 1).")
+    for label, lvl, dv in dive_values(data):
+        out.append(f"- Dive 22 deg, head stress 1.5 x, {label}: eta {lvl:.3f} -> {dv:.3f}, "
+                   f"{100 * (1 - dv / lvl):.1f} % lower (paper: RFT about 15 %, simulation "
+                   "about 16 %).")
+    if speedup:
+        t1, t2 = speedup[1], speedup[2]
+        out.append(f"- Sweep speed-up from 1 to 2 local workers: {t1 / t2:.2f} x "
+                   f"({t1:.1f} s -> {t2:.1f} s for the same inertia-free sweep, fresh stores, "
+                   f"workers already started; starting them took {speedup[-1]:.1f} s and "
+                   f"{speedup[-2]:.1f} s. This machine's 2 cores are shared with other jobs, so "
+                   "the ratio is noisy).")
+    return out
+
+
+def _timing(figures_dir: Path, quick: bool, wall: float, computed: int, points: int) -> dict:
+    path = figures_dir / TIMING_FILE
+    timing = json.loads(path.read_text()) if path.is_file() else {}
+    timing["quick" if quick else "full"] = {
+        "wall_s": wall, "computed_points": computed, "points": points,
+        "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}"}
+    write_json_atomic(path, timing)
+    return timing
+
+
+def _meta(quick, timing, missing) -> list[str]:
+    lines = [f"Grid of this file: **{'quick' if quick else 'full'}** "
+             f"(`sandfish reproduce{' --quick' if quick else ''}`)."]
+    for mode in ("quick", "full"):
+        t = timing.get(mode)
+        if t is None:
+            lines.append(f"- {mode} grid: not run yet on this machine.")
+        else:
+            lines.append(f"- {mode} grid: {t['wall_s']:.0f} s wall time, {t['computed_points']} "
+                         f"of {t['points']} points computed in that run (the rest came from the "
+                         f"store), {t['date']}, {t['machine']}.")
+    if missing:
+        lines += ["", "Sweeps that could not run here (their targets read \"not yet measured\"):"]
+        lines += [f"- `{k}`: {v}" for k, v in sorted(missing.items())]
+    return lines
+
+
+def reproduce(*, quick: bool = False, store="out/store", figures_dir="docs/figures",
+              out="REPRODUCTION.md", executor=None, progress=True, speedup=True) -> Path:
+    """Build every figure into ``figures_dir`` and write ``out``; returns its path."""
+    t0 = time.perf_counter()
+    data, missing, computed, points = {}, {}, 0, 0
+    for name in FIGURE_NAMES:
+        res = build_figure(name, quick=quick, store=store, out=figures_dir, executor=executor,
+                           progress=progress)
+        data.update(res.data)
+        missing.update(res.missing)
+        computed += res.computed
+        points += sum(len(v) for v in res.data.values())
+        if progress:
+            print(f"[reproduce] {name}: {res.computed} computed, {res.wall_s:.1f} s")
+    for spec in EXTRA_SWEEPS:
+        res = run_sweep(config_from_dict(spec), store, executor=executor, progress=progress,
+                        allow_failures=True)
+        data[spec["name"]] = res.rows
+        computed += res.computed
+        points += len(res.rows)
+    wall = time.perf_counter() - t0
+    timing = _timing(Path(figures_dir), quick, wall, computed, points)
+    times = None
+    if speedup:
+        from sandfish.bench.sweep import speedup as measure_speedup
+
+        times = measure_speedup(6 if quick else 12)
+    lines = measure(data, quick)
+    text = render(lines, summary=_summary(data, times), meta=_meta(quick, timing, missing))
+    return write_text_atomic(out, text)

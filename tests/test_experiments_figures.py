@@ -1,0 +1,70 @@
+"""Figures and REPRODUCTION.md from sweep rows: derived numbers, honesty about missing models."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sandfish.cli import main as cli_main
+from sandfish.experiments import analysis, read_table
+from sandfish.experiments.figures import FIGURE_NAMES, figure_sweeps
+from sandfish.experiments.reproduction import NOT_YET, measure, render, within
+
+
+def test_cubic_peak_finds_the_maximum_of_a_sampled_cubic():
+    x = np.linspace(0.1, 0.4, 7)
+    y = -(x - 0.23) ** 2 * (1 + x) + 0.41  # maximum near 0.23
+    fine = np.linspace(0.1, 0.4, 100001)
+    exact = fine[np.argmax(-(fine - 0.23) ** 2 * (1 + fine) + 0.41)]
+    xp, yp = analysis.cubic_peak(x, y)
+    # a cubic fits this cubic exactly: the peak to the fine grid's resolution (1.5e-4 in x)
+    assert abs(xp - exact) < 2e-4 and abs(yp - 0.41) < 1e-6
+
+
+def test_slope_plateau_and_tolerances():
+    f = np.array([1.0, 2.0, 3.0])
+    assert analysis.slope_through_origin(f, 0.57 * f) == pytest.approx(0.57, abs=1e-15)
+    assert analysis.linear_r2(f, 2 * f + 1) == pytest.approx(1.0)
+    n = np.array([3, 5, 7, 15, 30, 48])
+    assert analysis.plateau_onset(n, np.array([0.2, 0.3, 0.4, 0.52, 0.53, 0.54])) == 15
+    assert within(0.655, 0.66, None, digits=2) and not within(0.602, 0.59, None, digits=2)
+    assert within(0.56, 0.57, 0.01) and not within(0.555, 0.57, 0.01)
+    assert not within(math.nan, 0.5, 1.0)
+
+
+def test_every_figure_has_valid_sweeps():
+    for name in FIGURE_NAMES:
+        for quick in (True, False):
+            assert figure_sweeps(name, quick), name
+    with pytest.raises(ValueError, match="figure must be one of"):
+        figure_sweeps("fig9z", True)
+
+
+def test_reproduction_without_model_data_says_not_yet_measured():
+    lines = measure({}, quick=True)
+    text = render(lines, summary=[], meta=[])
+    sim = [ln for ln in lines if ln.model == "MuJoCo simulation"]
+    assert sim and all(ln.verdict == NOT_YET and ln.ours == NOT_YET for ln in sim)
+    # numbers that need no sweep rows are measured (the RFT's optimum), never left blank
+    opt = [ln for ln in lines if ln.quantity.startswith("A/lambda of max speed, body force")]
+    assert opt[0].verdict == "yes" and float(opt[0].ours) == pytest.approx(0.27, abs=0.005)
+    assert "| quantity | paper | ours | model | within | note |" in text
+
+
+def test_cli_figure_writes_png_and_csv_and_reuses_the_store(tmp_path, capsys):
+    args = ["figure", "dive", "--quick", "--executor", "serial", "--no-progress",
+            "--store", str(tmp_path / "store"), "--out", str(tmp_path / "fig")]
+    assert cli_main(args) == 0
+    first = capsys.readouterr().out
+    png, csv = tmp_path / "fig" / "dive.png", tmp_path / "fig" / "dive.csv"
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    rows = read_table(csv)
+    rft = [r for r in rows if r["sweep"] == "dive-rft"]
+    flat = {r["head_drag"]: r["eta"] for r in rft}
+    # Ref: section 7: the RFT predicts eta about 15 % lower with head stress 1.5 x; our RFT's
+    # flat head gives 14.5 % (REPRODUCTION.md); 10-20 % brackets "approximately 15 per cent".
+    assert 0.10 < 1 - flat[1.5] / flat[1.0] < 0.20
+    assert cli_main(args) == 0
+    assert "(0 points computed" in capsys.readouterr().out and "0 points" not in first
