@@ -1,0 +1,105 @@
+"""Domain ``robot``: the N-segment sandfish-inspired servo robot (section 4.2) in 6 mm plastic.
+
+Tasks: ``swim`` (:func:`swim`) and ``swim_efficiently`` (:func:`swim_efficiently`).
+
+**Gait mode** (default) drives eq. 4.2, the robot's own open-loop controller
+(:func:`sandfish.kinematics.robot_joint_angles`)::
+
+    beta_i = beta_0 xi sin(2 pi xi i / N - phi),   dphi/dt = 2 pi f,   i = 1 .. N-1,
+
+with the wave phase ``phi`` integrated per physics substep (continuous when f changes). The
+amplitude is the paper's angular amplitude ``beta_0``; the one that gives a body shape of a
+given A/lambda is :func:`sandfish.kinematics.robot_beta0_for` (0.90 rad for A/lambda = 0.2,
+xi = 1, N = 7).
+
+======  ==============  ========  ==========================================================
+index   action          unit      range
+======  ==============  ========  ==========================================================
+0       ``beta_0``      rad       [0, pi/2] (the joint amplitude beta_0 xi is clipped by the
+                                  servos' +-90 degree range)
+1       ``xi``          periods   [0.3, 1.6] (section 6, the xi sweep)
+2       ``frequency``   Hz        [0.1, 1] (robot experiments at 0.25-0.5 Hz; the servo's
+                                  rated 7.5 rad/s is not enforced)
+======  ==============  ========  ==========================================================
+
+**Joints mode**: action = the N-1 servo targets ``motor_i``, rad in [-pi/2, pi/2].
+
+Observations and rewards: as the sandfish domain (:mod:`sandfish.envs.sandfish`).
+
+Timing: physics substep 1e-4 s, control step 0.05 s (500 substeps; 40 control steps per
+cycle at 0.5 Hz). Episode end: the time limit (default 8 s, four cycles at 0.5 Hz).
+"""
+
+from __future__ import annotations
+
+import math
+
+from dm_control.utils import containers
+
+from sandfish import kinematics
+from sandfish.envs.base import Domain, Gait, SwimPhysics
+
+__all__ = ["SUITE", "Physics", "GAIT", "DOMAIN", "swim", "swim_efficiently"]
+
+SUITE = containers.TaggedTasks()
+
+_TWO_PI = 2.0 * math.pi
+
+
+def _angles(phase, p, n):
+    # eq. 4.2 at t = phase / (2 pi) with f = 1: its phase argument is then exactly `phase`
+    return kinematics.robot_joint_angles(phase / _TWO_PI, p[0], p[1], 1.0, n)
+
+
+def _rates(phase, p, n):
+    return kinematics.robot_joint_velocities(phase / _TWO_PI, p[0], p[1], 1.0, n) * p[2]
+
+
+GAIT = Gait(equation="eq. 4.2", names=("beta_0", "xi", "frequency"),
+            units=("rad", "periods", "Hz"), low=(0.0, 0.3, 0.1), high=(0.5 * math.pi, 1.6, 1.0),
+            angles=_angles, rates=_rates)
+
+
+class Physics(SwimPhysics):
+    """Physics of the robot domain; gait = eq. 4.2 (:data:`GAIT`). Methods: see
+    :class:`sandfish.envs.base.SwimPhysics` (world frame, z up, SI)."""
+
+    GAIT = GAIT
+
+
+# beta_0 = robot_beta0_for(0.2, 1, 7): A/lambda = 0.2, xi = 1 at f = 0.5 Hz (figures 5-7).
+_BETA0_AT_0_2 = 0.8994757681751638
+# cot_ref (our choice): P* = 1.0 m g v* = 0.87 W, close to the 0.91 W servo power measured at
+# that gait in this environment (6 mm plastic, 0.065 m/s), so the power term is about 0.5 there.
+DOMAIN = Domain(body="robot", physics=Physics, medium="plastic-6mm",
+                initial_gait=(_BETA0_AT_0_2, 1.0, 0.5), control_timestep=0.05, time_limit=8.0,
+                cot_ref=1.0)
+
+_ARGS = """
+    Args:
+      time_limit: episode length, s (default 8).
+      random: seed or ``numpy.random.RandomState`` (initial wave phase, joints-mode pose).
+      action_mode: "gait" (eq. 4.2 parameters, default) or "joints" (servo targets).
+      medium: grains "plastic-6mm" (default) or "glass-3mm", a preset name or a ``Medium``.
+      packing: "LP" (default; the only packing of plastic-6mm) or "CP".
+      depth: depth of the body's mid-plane below the free surface, m (default 4 cm from the
+        robot's top, section 4.2: 5.85 cm).
+      n_segments: segments N (default 7), fixed total length 28 cm. shape: None ("box").
+      target_speed: v*, m/s (default 0.5 bl/cycle at 1 Hz = 0.14 m/s).
+      initial_gait: gait at the start (beta_0, xi, f); default (0.899 rad, 1, 0.5 Hz).
+      initial_phase: wave phase at the start, rad; default drawn from ``random``.
+      cot_ref: swim_efficiently only: reference cost of transport (dimensionless).
+      environment_kwargs: passed to ``control.Environment`` (e.g. ``control_timestep``).
+"""
+
+
+_SWIM_DOC = """Swim along world +x as fast as possible: reward ``clip(v / v*, 0, 1)``.
+"""
+_EFFICIENT_DOC = """Swim along +x at v* for little servo power: reward
+    ``clip(v / v*, 0, 1) / (1 + P / P*)``, P* = cot_ref m g v* (default cot_ref
+    1, which makes P* about the 0.9 W the A/lambda = 0.2 gait draws at 0.5 Hz).
+"""
+
+swim = SUITE.add("benchmarking")(DOMAIN.factory("swim", _SWIM_DOC + _ARGS))
+swim_efficiently = SUITE.add("benchmarking")(
+    DOMAIN.factory("swim_efficiently", _EFFICIENT_DOC + _ARGS))

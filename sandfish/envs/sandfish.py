@@ -1,0 +1,120 @@
+"""Domain ``sandfish``: the 50-segment tapered numerical sandfish (section 4.1) in 3 mm glass.
+
+Tasks: ``swim`` (:func:`swim`) and ``swim_efficiently`` (:func:`swim_efficiently`).
+
+**Gait mode** (default) drives eq. 4.1 of the paper, the travelling tangent-angle wave of the
+numerical sandfish (:func:`sandfish.kinematics.sandfish_joint_angles`)::
+
+    beta_i = atan[2 pi (A/lambda) cos(2 pi xi x_{i+1}/l + phi)]
+             - atan[2 pi (A/lambda) cos(2 pi xi x_i/l + phi)],   dphi/dt = 2 pi f,
+
+with the wave phase ``phi`` integrated per physics substep (continuous when f changes).
+
+======  ================  ==========  ==================================================
+index   action            unit        range (the paper's studied range)
+======  ================  ==========  ==================================================
+0       ``a_over_lambda`` 1           [0, 0.6] (figure 6a)
+1       ``xi``            periods     [0.3, 1.6] (section 6, the xi sweep)
+2       ``frequency``     Hz          [0.5, 4] (simulations at 2, 2.5 and 4 Hz)
+======  ================  ==========  ==================================================
+
+**Joints mode**: action = the 49 servo targets ``motor_0 .. motor_48``, rad in [-pi/2, pi/2]
+(held over the control step).
+
+Observations (all float64):
+
+====================  =======  ======  =====================================================
+key                   shape    unit    meaning
+====================  =======  ======  =====================================================
+``joint_angles``      (N-1,)   rad     hinge angles, head first
+``joint_velocities``  (N-1,)   rad/s   their rates
+``heading``           (2,)     1       (cos, sin) of the mean-axis yaw from world +x
+``com_velocity``      (2,)     m/s     centre-of-mass velocity (x, y), world frame
+``wave_phase``        (2,)     1       (cos, sin) of phi (gait mode only)
+``gait``              (3,)     mixed   gait parameters in force (gait mode only)
+``power``             (1,)     W       mean servo power of the step (swim_efficiently)
+====================  =======  ======  =====================================================
+
+Rewards (in [0, 1], per control step; ``v`` = mean CoM velocity along +x over the step):
+``swim``: ``clip(v / v*, 0, 1)``; ``swim_efficiently``: ``clip(v / v*, 0, 1) / (1 + P / P*)``
+with ``P*`` = ``cot_ref`` m g v* (see :class:`sandfish.envs.base.SwimEfficiently`).
+
+Timing: physics substep 1e-4 s (the implicit step's :data:`sandfish.stepper.DEFAULT_DT`),
+control step 0.02 s (200 substeps; 25 control steps per cycle at 2 Hz). Episode end: the time
+limit (default 3 s, six cycles at 2 Hz); no early termination, discount 1.
+"""
+
+from __future__ import annotations
+
+import math
+
+from dm_control.utils import containers
+
+from sandfish import kinematics
+from sandfish.envs.base import Domain, Gait, SwimPhysics
+
+__all__ = ["SUITE", "Physics", "GAIT", "DOMAIN", "swim", "swim_efficiently"]
+
+SUITE = containers.TaggedTasks()
+
+_TWO_PI = 2.0 * math.pi
+
+
+def _angles(phase, p, n):
+    # eq. 4.1 at t = phase / (2 pi) with f = 1: its phase argument is then exactly `phase`
+    return kinematics.sandfish_joint_angles(phase / _TWO_PI, p[0], 1.0, n, xi=p[1])
+
+
+def _rates(phase, p, n):
+    return kinematics.sandfish_joint_velocities(phase / _TWO_PI, p[0], 1.0, n, xi=p[1]) * p[2]
+
+
+# Ref: figure 6a (A/lambda 0-0.6), section 6 (0.3 < xi < 1.6), figures 1e/6a/7a (2-4 Hz).
+GAIT = Gait(equation="eq. 4.1", names=("a_over_lambda", "xi", "frequency"),
+            units=("", "periods", "Hz"), low=(0.0, 0.3, 0.5), high=(0.6, 1.6, 4.0),
+            angles=_angles, rates=_rates)
+
+
+class Physics(SwimPhysics):
+    """Physics of the sandfish domain; gait = eq. 4.1 (:data:`GAIT`). Methods: see
+    :class:`sandfish.envs.base.SwimPhysics` (world frame, z up, SI)."""
+
+    GAIT = GAIT
+
+
+# Ref: section 4.1: A/lambda = 0.22 and xi = 1 from the animal; f = 2 Hz (figure 7a).
+# cot_ref (our choice): P* = 50 m g v* = 1.88 W, the servo power measured at that gait in this
+# environment (3 mm LP, 1.88 W at 0.123 m/s over cycles 2-3), so the power term is 0.5 there.
+DOMAIN = Domain(body="sandfish", physics=Physics, medium="glass-3mm",
+                initial_gait=(0.22, 1.0, 2.0), control_timestep=0.02, time_limit=3.0,
+                cot_ref=50.0)
+
+
+_ARGS = """
+    Args:
+      time_limit: episode length, s (default 3).
+      random: seed or ``numpy.random.RandomState`` (initial wave phase, joints-mode pose).
+      action_mode: "gait" (eq. 4.1 parameters, default) or "joints" (servo targets).
+      medium: grains "glass-3mm" (default) or "plastic-6mm", a preset name or a ``Medium``.
+      packing: "LP" (loosely packed, default) or "CP" (closely packed).
+      depth: depth of the body's mid-plane below the free surface, m (default the medium's
+        reference depth, 7.6 cm).
+      n_segments: segments, default 50. shape: "tapered" (default) or "uniform".
+      target_speed: v*, m/s (default 0.5 bl/cycle at 4 Hz = 0.24 m/s for the 12 cm body).
+      initial_gait: gait at the start (A/lambda, xi, f); default (0.22, 1, 2 Hz).
+      initial_phase: wave phase at the start, rad; default drawn from ``random``.
+      cot_ref: swim_efficiently only: reference cost of transport (dimensionless).
+      environment_kwargs: passed to ``control.Environment`` (e.g. ``control_timestep``).
+"""
+
+
+_SWIM_DOC = """Swim along world +x as fast as possible: reward ``clip(v / v*, 0, 1)``.
+"""
+_EFFICIENT_DOC = """Swim along +x at v* for little servo power: reward
+    ``clip(v / v*, 0, 1) / (1 + P / P*)``, P* = cot_ref m g v* (default cot_ref
+    50, which makes P* the 1.9 W the animal's gait draws at 2 Hz).
+"""
+
+swim = SUITE.add("benchmarking")(DOMAIN.factory("swim", _SWIM_DOC + _ARGS, shape="tapered"))
+swim_efficiently = SUITE.add("benchmarking")(
+    DOMAIN.factory("swim_efficiently", _EFFICIENT_DOC + _ARGS, shape="tapered"))
