@@ -12,6 +12,7 @@ from sandfish.experiments import (
     SerialExecutor,
     config_from_dict,
     expand,
+    kind_available,
     open_executor,
     read_table,
     run_sweep,
@@ -64,6 +65,21 @@ def test_process_pool_and_dask_cluster_give_identical_rows(tmp_path):
     assert dask_rft.rows == serial_rft.rows
     assert dask_if.rows == serial_if.rows == pool_if.rows
     assert all(r["eta"] > 0 for r in serial_if.rows)
+
+
+@pytest.mark.skipif(not kind_available("simulate"), reason="sandfish.swim not available")
+def test_simulate_points_are_identical_through_dask(tmp_path):
+    pytest.importorskip("dask.distributed")
+    # half a cycle at 10 Hz: 500 MuJoCo steps, enough to exercise the whole swimmer
+    spec = {"name": "sim-small", "base": {"kind": "simulate", "body": "sandfish",
+                                          "frequency": 10.0, "cycles": 0.5,
+                                          "transient_cycles": 0.0},
+            "grid": {"shape": ["tapered", "uniform"]}}
+    serial = _run(spec, tmp_path / "s", SerialExecutor())
+    with open_executor("dask", workers=2) as ex:
+        remote = _run(spec, tmp_path / "d", ex)
+    assert remote.computed == 2 and remote.rows == serial.rows
+    assert all("wall_time_s" not in r for r in serial.rows)  # cost is not a result
 
 
 def test_interrupted_sweep_resumes_without_recomputing(tmp_path, monkeypatch):
@@ -139,3 +155,37 @@ def test_cli_sweep_runs_resumes_and_rejects_bad_config(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and "grid.a_over_lambda[1]" in err
     assert not (tmp_path / "st2").exists()
+
+
+def test_killed_worker_loses_no_finished_point(tmp_path):
+    import os
+    import signal
+    import threading
+    import time
+
+    spec = {"name": "kill", "base": {"kind": "inertia_free", "body": "sandfish", "cycles": 0.5,
+                                     "steps_per_cycle": 48, "n_segments": 12},
+            "grid": {"a_over_lambda": [0.1, 0.14, 0.18, 0.22, 0.26, 0.3, 0.34, 0.38]}}
+    store = PointStore(tmp_path / "store")
+    killed = []
+    with open_executor("process", workers=1) as pool:
+
+        def kill_when_two_are_done():
+            deadline = time.monotonic() + 60
+            while len(store.keys()) < 2 and time.monotonic() < deadline:
+                time.sleep(0.01)
+            for pid in list(pool._processes):  # the pool's worker processes
+                os.kill(pid, signal.SIGKILL)
+                killed.append(pid)
+
+        watcher = threading.Thread(target=kill_when_two_are_done)
+        watcher.start()
+        with pytest.raises(RuntimeError, match="failed"):
+            _run(spec, store, pool)
+        watcher.join()
+    assert killed
+    finished = store.keys()
+    assert 2 <= len(finished) < 8
+    resumed = _run(spec, store, SerialExecutor())
+    assert resumed.reused == len(finished) and resumed.computed == 8 - len(finished)
+    assert resumed.rows == _run(spec, tmp_path / "fresh", SerialExecutor()).rows

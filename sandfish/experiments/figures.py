@@ -100,7 +100,7 @@ def _fig5a(quick):
 
 
 def _fig5b(quick):
-    n = _grid(quick, (4, 7, 15, 48), (3, 4, 5, 7, 10, 15, 20, 30, 48))
+    n = _grid(quick, (5, 7, 15, 48), (3, 4, 5, 7, 10, 15, 20, 30, 48))
     return [{"name": "rft-robot-continuous",
              "base": {"kind": "rft", "medium": "plastic-6mm", "head_drag": 1.0,
                       **ROBOT_RFT_BODY},

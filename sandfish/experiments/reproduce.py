@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import platform
 import time
 from datetime import UTC, datetime
@@ -53,18 +54,22 @@ def _summary(data, speedup) -> list[str]:
         out.append(f"- Sweep speed-up from 1 to 2 local workers: {t1 / t2:.2f} x "
                    f"({t1:.1f} s -> {t2:.1f} s for the same inertia-free sweep, fresh stores, "
                    f"workers already started; starting them took {speedup[-1]:.1f} s and "
-                   f"{speedup[-2]:.1f} s. This machine's 2 cores are shared with other jobs, so "
-                   "the ratio is noisy).")
+                   f"{speedup[-2]:.1f} s. The 1-minute load average was {speedup['load']:.1f} "
+                   "on this machine's 2 cores, shared with other jobs: with the cores busy, a "
+                   "second worker cannot run in parallel and the ratio measures the load, not "
+                   "the code).")
     return out
 
 
-def _timing(figures_dir: Path, quick: bool, wall: float, computed: int, points: int) -> dict:
+def _timing(figures_dir: Path, quick: bool, wall: float, computed: int, points: int,
+            workers) -> dict:
     path = figures_dir / TIMING_FILE
     timing = json.loads(path.read_text()) if path.is_file() else {}
     timing["quick" if quick else "full"] = {
         "wall_s": wall, "computed_points": computed, "points": points,
         "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}"}
+        "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}",
+        "load": os.getloadavg()[0], "workers": workers}
     write_json_atomic(path, timing)
     return timing
 
@@ -77,9 +82,11 @@ def _meta(quick, timing, missing) -> list[str]:
         if t is None:
             lines.append(f"- {mode} grid: not run yet on this machine.")
         else:
-            lines.append(f"- {mode} grid: {t['wall_s']:.0f} s wall time, {t['computed_points']} "
-                         f"of {t['points']} points computed in that run (the rest came from the "
-                         f"store), {t['date']}, {t['machine']}.")
+            lines.append(f"- {mode} grid: {t['wall_s']:.0f} s wall time for the figures' sweeps, "
+                         f"{t['computed_points']} of {t['points']} distinct points computed in "
+                         f"that run (the rest came from the store), {t['date']}, "
+                         f"{t['machine']}, {t.get('workers', '?')} worker(s), 1-minute load "
+                         f"average {t.get('load', float('nan')):.1f}.")
     if missing:
         lines += ["", "Sweeps that could not run here (their targets read \"not yet measured\"):"]
         lines += [f"- `{k}`: {v}" for k, v in sorted(missing.items())]
@@ -90,14 +97,13 @@ def reproduce(*, quick: bool = False, store="out/store", figures_dir="docs/figur
               out="REPRODUCTION.md", executor=None, progress=True, speedup=True) -> Path:
     """Build every figure into ``figures_dir`` and write ``out``; returns its path."""
     t0 = time.perf_counter()
-    data, missing, computed, points = {}, {}, 0, 0
+    data, missing, computed = {}, {}, 0
     for name in FIGURE_NAMES:
         res = build_figure(name, quick=quick, store=store, out=figures_dir, executor=executor,
                            progress=progress)
         data.update(res.data)
         missing.update(res.missing)
         computed += res.computed
-        points += sum(len(v) for v in res.data.values())
         if progress:
             print(f"[reproduce] {name}: {res.computed} computed, {res.wall_s:.1f} s")
     for spec in EXTRA_SWEEPS:
@@ -105,14 +111,16 @@ def reproduce(*, quick: bool = False, store="out/store", figures_dir="docs/figur
                         allow_failures=True)
         data[spec["name"]] = res.rows
         computed += res.computed
-        points += len(res.rows)
+    points = len({row["point"] for rows in data.values() for row in rows})
     wall = time.perf_counter() - t0
-    timing = _timing(Path(figures_dir), quick, wall, computed, points)
+    workers = getattr(executor, "_max_workers", None) or ("default" if executor is None else "?")
+    timing = _timing(Path(figures_dir), quick, wall, computed, points, workers)
     times = None
     if speedup:
         from sandfish.bench.sweep import speedup as measure_speedup
 
         times = measure_speedup(6 if quick else 12)
+        times["load"] = os.getloadavg()[0]
     lines = measure(data, quick)
     text = render(lines, summary=_summary(data, times), meta=_meta(quick, timing, missing))
     return write_text_atomic(out, text)
