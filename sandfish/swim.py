@@ -25,7 +25,7 @@ import time as _time
 import mujoco
 import numpy as np
 
-from sandfish import kinematics, models
+from sandfish import kinematics, models, native
 from sandfish.granular import DEFAULT_V_EPS, GranularForce
 from sandfish.inertia_free import PlanarBody, planar_shape
 from sandfish.inertia_free import swim as _inertia_free_swim
@@ -37,8 +37,6 @@ __all__ = ["SwimResult", "simulate", "simulate_inertia_free", "default_depth", "
 
 BODIES = ("sandfish", "robot")
 
-# Ref: section 4.2: "the robot is submerged 4 cm (from its top) into the medium".
-ROBOT_BURIAL_FROM_TOP_M = 0.04
 _SAMPLES_PER_CYCLE = 24  # midline / pose samples per cycle for the fits
 
 
@@ -130,15 +128,14 @@ class SwimResult:
         return {**self.params(), **self.metrics()}
 
 
-def default_depth(body: str, spec) -> float:
-    """Default depth (m) of the body's centre below the free surface.
+def default_depth(spec) -> float:
+    """Default depth (m) of the body's mid-plane below the free surface: the model's burial depth.
 
-    Sandfish: the medium's reference depth (forces as fitted; the paper does not state the
-    simulated animal's depth). Robot: 4 cm from its top (section 4.2) plus half its height.
+    Sandfish: the force fits' reference depth; robot: 4 cm from its top (section 4.2) plus half
+    its height. Both are :attr:`sandfish.models.BodySpec.burial_depth`, the depth the exported
+    scenes draw the bed at.
     """
-    if body == "robot":
-        return ROBOT_BURIAL_FROM_TOP_M + 0.5 * float(np.max(spec.segment_heights))
-    return None  # resolved against the medium by the caller
+    return float(spec.burial_depth)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -186,7 +183,7 @@ def _resolve(body, medium, a_over_lambda, frequency, xi, cycles, transient_cycle
     spec = models.body_spec(body, **build_kw)
     n = int(spec.n_segments)
     if depth is None:
-        depth = default_depth(body, spec) or med.reference_depth
+        depth = default_depth(spec)
     depth = check_positive("depth", depth, unit="m")
     beta_0 = kinematics.robot_beta0_for(a, xi, n) if body == "robot" else None
     gait = _Gait(body, a, f, xi, n, beta_0)
@@ -226,7 +223,8 @@ def simulate(body: str = "sandfish", medium="glass-3mm-lp", a_over_lambda: float
              frequency: float = 2.0, xi: float = 1.0, cycles: float = 2.0,
              transient_cycles: float = 1.0, shape: str | None = None,
              n_segments: int | None = None, depth: float | None = None, dt: float = DEFAULT_DT,
-             v_eps: float = DEFAULT_V_EPS, seed: int = 0) -> SwimResult:
+             v_eps: float = DEFAULT_V_EPS, seed: int = 0,
+             use_native: bool | None = None) -> SwimResult:
     """Simulate swimming in MuJoCo and measure it.
 
     Args:
@@ -239,23 +237,35 @@ def simulate(body: str = "sandfish", medium="glass-3mm-lp", a_over_lambda: float
       cycles: whole cycles averaged over after ``transient_cycles`` of start-up.
       shape: sandfish "tapered" (default) or "uniform"; the robot is uniform.
       n_segments: segments (default 50 for the sandfish, 7 for the robot).
-      depth: depth of the body's centre below the free surface, m (default: the medium's
-        reference depth for the sandfish, 4 cm from the top for the robot).
+      depth: depth of the body's centre below the free surface, m (default: the model's
+        burial depth, :func:`default_depth`).
       dt: physics timestep, s (default 1e-4, the implicit step's).
       v_eps: speed regularisation of the granular force, m/s.
       seed: recorded for sweeps; the run itself is deterministic (no random input).
+      use_native: the compiled plugin and implicit step (:mod:`sandfish.native`; the same
+        numbers as the Python path to ~1e-12); None (default) uses it where it builds, else
+        the Python path with one warning; False forces the Python reference; True requires it.
     Raises:
       ValueError: a parameter out of range (named in the message).
       sandfish.stepper.SimulationError: the run went unstable or MuJoCo warned.
+      sandfish.native.NativeUnavailable: ``use_native=True`` where it cannot be built.
     """
     med, spec, build_kw, gait, depth = _resolve(body, medium, a_over_lambda, frequency, xi,
                                                 cycles, transient_cycles, shape, n_segments,
                                                 depth, dt, v_eps)
     t_wall = _time.perf_counter()
-    model = models.build_model(body, root="planar", **build_kw)
-    data = mujoco.MjData(model)
-    granular = GranularForce(model, med, z_surface=depth, v_eps=v_eps)
-    stepper = ImplicitStepper(model, data, granular, dt=dt)
+    if use_native is None:
+        use_native = native.load() is not None
+    if use_native:
+        model = native.granular_model(body, med, z_surface=depth, v_eps=v_eps, root="planar",
+                                      **build_kw)
+        data = mujoco.MjData(model)
+        stepper = native.NativeImplicitStepper(model, data, dt=dt)
+    else:
+        model = models.build_model(body, root="planar", **build_kw)
+        data = mujoco.MjData(model)
+        granular = GranularForce(model, med, z_surface=depth, v_eps=v_eps)
+        stepper = ImplicitStepper(model, data, granular, dt=dt)
 
     hinge_q = np.array([model.jnt_qposadr[model.joint(f"joint_{i}").id]
                         for i in range(gait.n_segments - 1)])
@@ -283,6 +293,15 @@ def simulate(body: str = "sandfish", medium="glass-3mm-lp", a_over_lambda: float
         ctrl[actuators] = gait.angles(t) + lead * gait.rates(t)
         return ctrl
 
+    def advance(duration):
+        if not use_native:
+            stepper.run(duration, control)
+            return
+        t = data.time + dt * np.arange(int(round(duration / dt)))  # the same gait, vectorised
+        rows = np.zeros((t.size, model.nu))
+        rows[:, actuators] = gait.angles(t) + lead * gait.rates(t)
+        stepper.run_controls(rows)
+
     period = 1.0 / gait.frequency
     total = (transient_cycles + cycles) * period
     n_samples = int(round((transient_cycles + cycles) * _SAMPLES_PER_CYCLE))
@@ -303,7 +322,7 @@ def simulate(body: str = "sandfish", medium="glass-3mm-lp", a_over_lambda: float
 
     record()
     for k in range(1, n_samples + 1):
-        stepper.run(k * sample_dt - data.time, control)
+        advance(k * sample_dt - data.time)
         record()
     wall = _time.perf_counter() - t_wall
 

@@ -1,0 +1,370 @@
+// sandfish.granular engine plugin: Create (attributes, geometry), Compute (passive force),
+// RegisterPlugin. The law is granular_law.h; the force contract is docs/architecture.md.
+//
+// Per segment geom segment_i (a box, head first): the side law at the geom centre, the cap law
+// on each leading exposed face at the face centre, both times the depth factor (mean of
+// max(z_surface - z, 0) / reference_depth over the geom's vertical extent). Wrenches are summed
+// per body about the root's subtree CoM, accumulated child to parent once (O(n)) and projected
+// on cdof, so Q = sum J^T F without one mj_applyFT per body.
+
+#include "granular.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <mujoco/mjplugin.h>
+
+#include "granular_law.h"
+
+// Attributes, in the order of kAttr. Defaults: the glass-3mm-lp medium (table S3).
+enum {
+  A_SIDE_CS, A_SIDE_CF, A_SIDE_CL, A_SIDE_GAMMA, A_CAP_CS, A_CAP_CF, A_CAP_CL, A_CAP_GAMMA,
+  A_SIDE_AREA, A_CAP_AREA, A_REF_DEPTH, A_Z_SURFACE, A_V_EPS, A_HEAD_DRAG, A_COUNT
+};
+static const char* kAttr[A_COUNT] = {
+  "side_cs", "side_cf", "side_cl", "side_gamma", "cap_cs", "cap_cf", "cap_cl", "cap_gamma",
+  "side_area", "cap_area", "reference_depth", "z_surface", "v_eps", "head_drag"};
+static const double kDefault[A_COUNT] = {
+  5.57, 2.30, -1.74, 1.93, 19.52, 1.24, -0.99, 0.14,  // Ref: table S3, 3 mm LP
+  0.016 * 0.04, 0.016 * 0.016, 0.076, NAN, 2e-3, NAN};
+// Model numerics used when z_surface / head_drag are not given (see docs/architecture.md).
+static const char* kSurfaceNumeric = "sandfish_bed_surface_z";
+static const char* kHeadDragNumeric = "sandfish_head_drag";
+
+static double numeric_or(const mjModel* m, const char* name, double fallback) {
+  int id = mj_name2id(m, mjOBJ_NUMERIC, name);
+  return (id >= 0 && m->numeric_size[id] > 0) ? m->numeric_data[m->numeric_adr[id]] : fallback;
+}
+
+// Parse attribute i; mju_error naming the attribute if it is not a number in its range.
+static double attribute(const mjModel* m, int instance, int i) {
+  const char* text = mj_getPluginConfig(m, instance, kAttr[i]);
+  double v = kDefault[i];
+  if (i == A_Z_SURFACE && (!text || !text[0])) v = numeric_or(m, kSurfaceNumeric, 0.076);
+  if (i == A_HEAD_DRAG && (!text || !text[0])) v = numeric_or(m, kHeadDragNumeric, 1.0);
+  if (text && text[0]) {
+    char* end = NULL;
+    errno = 0;
+    v = strtod(text, &end);
+    while (end && (*end == ' ' || *end == '\t')) end++;
+    if (end == text || (end && *end) || errno == ERANGE) {
+      mju_error("%s: attribute '%s' must be a number, got '%s'", SF_PLUGIN_NAME, kAttr[i], text);
+    }
+  }
+  const char* need = NULL;
+  if (!isfinite(v)) need = "finite";
+  else if ((i == A_SIDE_GAMMA || i == A_CAP_GAMMA || i == A_SIDE_CS || i == A_CAP_CS) && v < 0)
+    need = ">= 0";
+  else if ((i == A_SIDE_AREA || i == A_CAP_AREA) && !(v > 0)) need = "> 0 m^2";
+  else if (i == A_REF_DEPTH && !(v > 0)) need = "> 0 m";
+  else if (i == A_V_EPS && !(v > 0)) need = "> 0 m/s";
+  else if (i == A_HEAD_DRAG && !(v >= 0 && v <= 1)) need = "in [0, 1]";
+  if (need) {
+    mju_error("%s: attribute '%s' must be %s, got %s", SF_PLUGIN_NAME, kAttr[i], need,
+              text && text[0] ? text : "its default");
+  }
+  return v;
+}
+
+static void* xcalloc(size_t n, size_t size) {
+  void* p = calloc(n ? n : 1, size);
+  if (!p) mju_error("%s: out of memory", SF_PLUGIN_NAME);
+  return p;
+}
+
+static void sf_free(sfGranular* g) {
+  if (!g) return;
+  free(g->geom); free(g->body); free(g->root); free(g->half); free(g->side_scale);
+  free(g->face_seg); free(g->face_sign); free(g->face_scale); free(g->wrench); free(g->comp);
+  free(g->qfrc); free(g->seg_force); free(g->seg_torque);
+  free(g->kin);
+  free(g);
+}
+
+// Build the instance data: attributes, segment geoms, side and face scales, buffers.
+static sfGranular* sf_create(const mjModel* m, int instance) {
+  double a[A_COUNT];
+  for (int i = 0; i < A_COUNT; i++) a[i] = attribute(m, instance, i);
+  int n = 0;
+  char name[32];
+  for (;; n++) {
+    snprintf(name, sizeof(name), "segment_%d", n);
+    if (mj_name2id(m, mjOBJ_GEOM, name) < 0) break;
+  }
+  if (n == 0) mju_error("%s: model has no geom named segment_0", SF_PLUGIN_NAME);
+  sfGranular* g = xcalloc(1, sizeof(sfGranular));
+  memcpy(g->side, a + A_SIDE_CS, 4 * sizeof(double));
+  memcpy(g->cap, a + A_CAP_CS, 4 * sizeof(double));
+  g->side_area = a[A_SIDE_AREA];
+  g->cap_area = a[A_CAP_AREA];
+  g->reference_depth = a[A_REF_DEPTH];
+  g->z_surface = a[A_Z_SURFACE];
+  g->v_eps = a[A_V_EPS];
+  g->head_drag = a[A_HEAD_DRAG];
+  g->n = n;
+  g->geom = xcalloc(n, sizeof(int));
+  g->body = xcalloc(n, sizeof(int));
+  g->root = xcalloc(n, sizeof(int));
+  g->half = xcalloc(3 * n, sizeof(double));
+  g->side_scale = xcalloc(n, sizeof(double));
+  g->face_seg = xcalloc(2 * n, sizeof(int));
+  g->face_sign = xcalloc(2 * n, sizeof(double));
+  g->face_scale = xcalloc(2 * n, sizeof(double));
+  for (int i = 0; i < n; i++) {
+    snprintf(name, sizeof(name), "segment_%d", i);
+    int id = mj_name2id(m, mjOBJ_GEOM, name);
+    if (m->geom_type[id] != mjGEOM_BOX) {
+      sf_free(g);
+      mju_error("%s: granular geom '%s' must be a box", SF_PLUGIN_NAME, name);
+    }
+    g->geom[i] = id;
+    g->body[i] = m->geom_bodyid[id];
+    g->root[i] = m->body_rootid[g->body[i]];
+    for (int k = 0; k < 3; k++) g->half[3 * i + k] = m->geom_size[3 * id + k];
+    g->side_scale[i] = (2 * g->half[3 * i]) * (2 * g->half[3 * i + 2]) / g->side_area;
+  }
+  // exposed faces: all front faces first, then all back faces (as sandfish.granular)
+  for (int pass = 0; pass < 2; pass++) {
+    for (int i = 0; i < n; i++) {
+      double w = 2 * g->half[3 * i + 1], h = 2 * g->half[3 * i + 2];
+      int j = pass == 0 ? i - 1 : i + 1;
+      double wn = (j < 0 || j >= n) ? 0.0 : 2 * g->half[3 * j + 1];
+      double area = (w - wn > 0 ? w - wn : 0.0) * h;
+      if (area > 0) {
+        g->face_seg[g->nf] = i;
+        g->face_sign[g->nf] = pass == 0 ? 1.0 : -1.0;
+        g->face_scale[g->nf] = area / g->cap_area * g->head_drag;
+        g->nf++;
+      }
+    }
+  }
+  g->wrench = xcalloc(6 * m->nbody, sizeof(double));
+  g->comp = xcalloc(36 * m->nbody, sizeof(double));
+  g->qfrc = xcalloc(m->nv, sizeof(double));
+  g->seg_force = xcalloc(3 * n, sizeof(double));
+  g->seg_torque = xcalloc(3 * n, sizeof(double));
+  g->kin = xcalloc(17 * n, sizeof(double));
+  return g;
+}
+
+// Add P(r_f)^T D P(r_c) to the 6x6 block c, with P(r) = [-[r]x | I] mapping cdof to velocity.
+static void add_comp(double* c, const double* dm, const double* rf, const double* rc) {
+  double pf[18], pc[18], dp[18];  // 3x6 each
+  const double* rs[2] = {rf, rc};
+  double* ps[2] = {pf, pc};
+  for (int t = 0; t < 2; t++) {
+    const double* r = rs[t];
+    double* p = ps[t];
+    // -[r]x
+    p[0] = 0;     p[1] = r[2];  p[2] = -r[1];
+    p[6] = -r[2]; p[7] = 0;     p[8] = r[0];
+    p[12] = r[1]; p[13] = -r[0]; p[14] = 0;
+    for (int i = 0; i < 3; i++)
+      for (int j = 0; j < 3; j++) p[6 * i + 3 + j] = i == j ? 1.0 : 0.0;
+  }
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 6; j++)
+      dp[6 * i + j] = dm[3 * i] * pc[j] + dm[3 * i + 1] * pc[6 + j] + dm[3 * i + 2] * pc[12 + j];
+  for (int i = 0; i < 6; i++)
+    for (int j = 0; j < 6; j++)
+      c[6 * i + j] += pf[i] * dp[j] + pf[6 + i] * dp[6 + j] + pf[12 + i] * dp[12 + j];
+}
+
+// Apply force f at offset r (from the root CoM) on body b: wrench (r x f, f).
+static void add_wrench(double* wr, const double* r, const double* f) {
+  wr[0] += r[1] * f[2] - r[2] * f[1];
+  wr[1] += r[2] * f[0] - r[0] * f[2];
+  wr[2] += r[0] * f[1] - r[1] * f[0];
+  wr[3] += f[0];
+  wr[4] += f[1];
+  wr[5] += f[2];
+}
+
+void sf_evaluate(const mjModel* m, const mjData* d, sfGranular* g, int want_k) {
+  int n = g->n, nb = m->nbody;
+  memset(g->wrench, 0, 6 * nb * sizeof(double));
+  if (want_k) memset(g->comp, 0, 36 * nb * sizeof(double));
+  double* kin = g->kin;  // per segment: e w wh off (12), u m s q depth (5)
+  for (int i = 0; i < n; i++) {
+    int gid = g->geom[i], b = g->body[i];
+    const double* xm = d->geom_xmat + 9 * gid;
+    const double* cv = d->cvel + 6 * b;
+    double *e = kin + 17 * i, *w = e + 3, *wh = e + 6, *off = e + 9, *sc = e + 12;
+    double v[3];
+    for (int k = 0; k < 3; k++) {
+      e[k] = xm[3 * k];
+      off[k] = d->geom_xpos[3 * gid + k] - d->subtree_com[3 * g->root[i] + k];
+    }
+    v[0] = cv[3] + cv[1] * off[2] - cv[2] * off[1];
+    v[1] = cv[4] + cv[2] * off[0] - cv[0] * off[2];
+    v[2] = cv[5] + cv[0] * off[1] - cv[1] * off[0];
+    double u = v[0] * e[0] + v[1] * e[1] + v[2] * e[2];
+    for (int k = 0; k < 3; k++) w[k] = v[k] - u * e[k];
+    double mm = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    for (int k = 0; k < 3; k++) wh[k] = mm > 0.0 ? w[k] / mm : 0.0;
+    double s = sqrt(u * u + mm * mm);
+    double q = 1.0 / sqrt(s * s + g->v_eps * g->v_eps);
+    const double* hs = g->half + 3 * i;
+    double ez = fabs(xm[6]) * hs[0] + fabs(xm[7]) * hs[1] + fabs(xm[8]) * hs[2];
+    double top = g->z_surface - (d->geom_xpos[3 * gid + 2] + ez);
+    double bottom = g->z_surface - (d->geom_xpos[3 * gid + 2] - ez);
+    double mean;
+    if (top >= 0.0) mean = 0.5 * (top + bottom);
+    else if (bottom <= 0.0) mean = 0.0;
+    else mean = bottom * bottom / (2.0 * (bottom - top));
+    double depth = mean / g->reference_depth;
+    sc[0] = u; sc[1] = mm; sc[2] = s; sc[3] = q; sc[4] = depth;
+    double law[6], f[3], dm[9];
+    sf_side_law(u, mm, s, q, g->side, law);
+    sf_force_and_d(law, g->side_scale[i] * depth, e, w, wh, f, want_k ? dm : NULL);
+    add_wrench(g->wrench + 6 * b, off, f);
+    if (want_k) add_comp(g->comp + 36 * b, dm, off, off);
+    for (int k = 0; k < 3; k++) {
+      g->seg_force[3 * i + k] = f[k];
+      g->seg_torque[3 * i + k] = 0.0;
+    }
+  }
+  for (int j = 0; j < g->nf; j++) {
+    int i = g->face_seg[j], b = g->body[i];
+    double *e = kin + 17 * i, *w = e + 3, *wh = e + 6, *off = e + 9, *sc = e + 12;
+    double u = sc[0];
+    if (!((u > 0.0 && g->face_sign[j] > 0.0) || (u < 0.0 && g->face_sign[j] < 0.0))) continue;
+    double r[3], law[6], f[3], dm[9], arm[3];
+    for (int k = 0; k < 3; k++) {
+      arm[k] = g->face_sign[j] * g->half[3 * i] * e[k];
+      r[k] = off[k] + arm[k];
+    }
+    sf_cap_law(u, sc[1], sc[2], sc[3], g->cap, law);
+    sf_force_and_d(law, g->face_scale[j] * sc[4], e, w, wh, f, want_k ? dm : NULL);
+    add_wrench(g->wrench + 6 * b, r, f);
+    if (want_k) add_comp(g->comp + 36 * b, dm, r, off);
+    double* st = g->seg_torque + 3 * i;
+    for (int k = 0; k < 3; k++) g->seg_force[3 * i + k] += f[k];
+    st[0] += arm[1] * f[2] - arm[2] * f[1];
+    st[1] += arm[2] * f[0] - arm[0] * f[2];
+    st[2] += arm[0] * f[1] - arm[1] * f[0];
+  }
+  // accumulate child to parent (bodies are ordered parent before child), then project on cdof
+  for (int b = nb - 1; b > 0; b--) {
+    int p = m->body_parentid[b];
+    if (p == 0) continue;
+    for (int k = 0; k < 6; k++) g->wrench[6 * p + k] += g->wrench[6 * b + k];
+    if (want_k)
+      for (int k = 0; k < 36; k++) g->comp[36 * p + k] += g->comp[36 * b + k];
+  }
+  for (int dof = 0; dof < m->nv; dof++) {
+    const double* c = d->cdof + 6 * dof;
+    const double* wr = g->wrench + 6 * m->dof_bodyid[dof];
+    g->qfrc[dof] = c[0] * wr[0] + c[1] * wr[1] + c[2] * wr[2] + c[3] * wr[3] + c[4] * wr[4]
+                   + c[5] * wr[5];
+  }
+}
+
+// K[a][b] = c_a^T C c_b with C the composite block of the deeper of the two dofs' bodies
+// (zero unless one dof's body is an ancestor of the other's). comp must be filled.
+void sf_stiffness(const mjModel* m, const mjData* d, sfGranular* g, double* k) {
+  int nv = m->nv;
+  memset(k, 0, (size_t)nv * nv * sizeof(double));
+  for (int b = 0; b < nv; b++) {
+    const double* cb = d->cdof + 6 * b;
+    const double* cc = g->comp + 36 * m->dof_bodyid[b];
+    double y[6], z[6];
+    for (int i = 0; i < 6; i++) {
+      y[i] = z[i] = 0.0;
+      for (int j = 0; j < 6; j++) {
+        y[i] += cc[6 * i + j] * cb[j];
+        z[i] += cc[6 * j + i] * cb[j];
+      }
+    }
+    for (int a = b; a >= 0; a = m->dof_parentid[a]) {
+      const double* ca = d->cdof + 6 * a;
+      k[nv * a + b] = ca[0] * y[0] + ca[1] * y[1] + ca[2] * y[2] + ca[3] * y[3] + ca[4] * y[4]
+                      + ca[5] * y[5];
+      if (a != b)
+        k[nv * b + a] = ca[0] * z[0] + ca[1] * z[1] + ca[2] * z[2] + ca[3] * z[3]
+                        + ca[4] * z[4] + ca[5] * z[5];
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// plugin callbacks
+
+static int sf_nstate(const mjModel* m, int instance) { return 0; }
+
+static int sf_init(const mjModel* m, mjData* d, int instance) {
+  sfGranular* g = sf_create(m, instance);
+  if (!g) return -1;
+  d->plugin_data[instance] = (uintptr_t)g;
+  return 0;
+}
+
+static void sf_destroy(mjData* d, int instance) {
+  sf_free((sfGranular*)d->plugin_data[instance]);
+  d->plugin_data[instance] = 0;
+}
+
+static void sf_copy(mjData* dest, const mjModel* m, const mjData* src, int instance) {
+  sfGranular* g = sf_create(m, instance);
+  const sfGranular* s = (const sfGranular*)src->plugin_data[instance];
+  if (s) {
+    memcpy(g->qfrc, s->qfrc, m->nv * sizeof(double));
+    memcpy(g->seg_force, s->seg_force, 3 * g->n * sizeof(double));
+    memcpy(g->seg_torque, s->seg_torque, 3 * g->n * sizeof(double));
+  }
+  dest->plugin_data[instance] = (uintptr_t)g;
+}
+
+static void sf_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int instance) {}
+
+static void sf_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
+  if (!(capability_bit & mjPLUGIN_PASSIVE)) return;
+  sfGranular* g = (sfGranular*)d->plugin_data[instance];
+  sf_evaluate(m, d, g, g->want_k);
+  for (int i = 0; i < m->nv; i++) d->qfrc_passive[i] += g->qfrc[i];
+}
+
+sfGranular* sf_data(const mjModel* m, const mjData* d, int instance) {
+  return (sfGranular*)d->plugin_data[instance];
+}
+
+int sandfish_granular_instance(const mjModel* m) {
+  int slot = -1;
+  if (!mjp_getPlugin(SF_PLUGIN_NAME, &slot)) return -1;
+  for (int i = 0; i < m->nplugin; i++)
+    if (m->plugin[i] == slot) return i;
+  return -1;
+}
+
+int sandfish_granular_generalized(const mjModel* m, mjData* d, double* q, double* k,
+                                  double* seg_force, double* seg_torque) {
+  int inst = sandfish_granular_instance(m);
+  if (inst < 0) return -1;
+  sfGranular* g = sf_data(m, d, inst);
+  sf_evaluate(m, d, g, k != NULL);
+  if (q) memcpy(q, g->qfrc, m->nv * sizeof(double));
+  if (k) sf_stiffness(m, d, g, k);
+  if (seg_force) memcpy(seg_force, g->seg_force, 3 * g->n * sizeof(double));
+  if (seg_torque) memcpy(seg_torque, g->seg_torque, 3 * g->n * sizeof(double));
+  return g->n;
+}
+
+mjPLUGIN_LIB_INIT(sandfish_granular) {
+  mjpPlugin plugin;
+  mjp_defaultPlugin(&plugin);
+  plugin.name = SF_PLUGIN_NAME;
+  plugin.capabilityflags |= mjPLUGIN_PASSIVE;
+  plugin.nattribute = A_COUNT;
+  plugin.attributes = kAttr;
+  plugin.nstate = sf_nstate;
+  plugin.init = sf_init;
+  plugin.destroy = sf_destroy;
+  plugin.copy = sf_copy;
+  plugin.reset = sf_reset;
+  plugin.compute = sf_compute;
+  mjp_registerPlugin(&plugin);
+}

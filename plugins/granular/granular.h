@@ -1,0 +1,52 @@
+// sandfish.granular: the granular resistive force on a MuJoCo body's segments (native twin of
+// sandfish.granular), as a MuJoCo engine plugin with the passive capability, plus the exported
+// C entry points used by sandfish.native (ctypes). World frame, SI units.
+
+#ifndef SANDFISH_GRANULAR_H_
+#define SANDFISH_GRANULAR_H_
+
+#include <mujoco/mujoco.h>
+
+#define SF_PLUGIN_NAME "sandfish.granular"
+#define SF_API __attribute__((visibility("default")))
+
+// Per-mjData state of one plugin instance (allocated by init, freed by destroy).
+typedef struct sfGranular_ {
+  // medium and bed (plugin attributes)
+  double side[4], cap[4];        // eq. 20 (C_S, C_F, C_L in N; gamma) of sides and end cap
+  double side_area, cap_area;    // reference rod's side (height x length) and cap areas, m^2
+  double reference_depth;        // depth at which the fits hold, m
+  double z_surface;              // world z of the bed's free surface, m
+  double v_eps;                  // speed regularisation, m/s
+  double head_drag;              // cap-law factor of leading faces
+  // geometry found at init
+  int n, nf;                     // segments, exposed faces
+  int *geom, *body, *root;       // per segment
+  double *half;                  // (n, 3) box half-sizes, m
+  double *side_scale;            // (n) 2hx 2hz / side_area
+  int* face_seg;                 // (nf) segment of each face
+  double *face_sign, *face_scale;  // (nf) +1 front / -1 back; area / cap_area * head_drag
+  // outputs of the latest evaluation
+  double* wrench;                // (nbody, 6) torque about the root's CoM, force (N m, N)
+  double* comp;                  // (nbody, 36) sum P_f^T D P_c, row-major 6x6 (if want_k)
+  double* qfrc;                  // (nv) generalised granular force
+  double *seg_force, *seg_torque;  // (n, 3) total force, cap torque about the centre
+  double* kin;                   // (n, 17) work: e, w, w_hat, offset, u, m, s, q, depth
+  int want_k;                    // next evaluation also fills comp
+} sfGranular;
+
+// Instance of sandfish.granular in m, or -1.
+SF_API int sandfish_granular_instance(const mjModel* m);
+
+// Evaluate the force of d's current kinematics (after mj_forward): q (nv) = Q, and if k is not
+// NULL, k (nv x nv, row-major) = K = -dQ/dqvel; seg_force, seg_torque (n x 3) if not NULL.
+// Returns the number of segments, or -1 if m has no sandfish.granular instance.
+SF_API int sandfish_granular_generalized(const mjModel* m, mjData* d, double* q, double* k,
+                                         double* seg_force, double* seg_torque);
+
+// Internal: plugin data of d's instance, evaluation, and K from comp.
+sfGranular* sf_data(const mjModel* m, const mjData* d, int instance);
+void sf_evaluate(const mjModel* m, const mjData* d, sfGranular* g, int want_k);
+void sf_stiffness(const mjModel* m, const mjData* d, sfGranular* g, double* k);
+
+#endif  // SANDFISH_GRANULAR_H_

@@ -1,0 +1,50 @@
+"""Native speed: the ``sandfish.granular`` MuJoCo engine plugin and the compiled implicit step.
+
+The C sources live in ``plugins/granular/`` (README there: attributes, units, defaults, how to
+open an exported scene in MuJoCo's viewer). This package compiles them against the installed
+mujoco wheel (:mod:`~sandfish.native.build`, run by ``make install`` and, if the library is
+missing or stale, on first use), registers the plugin (:mod:`~sandfish.native.loader`), writes
+MJCF that carries it (:mod:`~sandfish.native.scene`), steps it implicitly in C
+(:mod:`~sandfish.native.stepper`) and runs many rollouts on threads
+(:mod:`~sandfish.native.batch`). Where gcc or the headers are missing, :func:`load` warns once
+and returns None, and :func:`sandfish.swim.simulate` uses the Python path.
+"""
+
+from sandfish.native.batch import rollout_batch
+from sandfish.native.build import BuildError, build, library_path
+from sandfish.native.loader import (
+    DISABLE_ENV,
+    PLUGIN_NAME,
+    NativeUnavailable,
+    available,
+    library,
+    load,
+)
+from sandfish.native.scene import (
+    INSTANCE_NAME,
+    add_plugin,
+    granular_model,
+    granular_xml,
+    plugin_attributes,
+)
+from sandfish.native.stepper import NativeImplicitStepper, granular_generalized
+
+__all__ = [
+    "DISABLE_ENV",
+    "INSTANCE_NAME",
+    "PLUGIN_NAME",
+    "BuildError",
+    "NativeImplicitStepper",
+    "NativeUnavailable",
+    "add_plugin",
+    "available",
+    "build",
+    "granular_generalized",
+    "granular_model",
+    "granular_xml",
+    "library",
+    "library_path",
+    "load",
+    "plugin_attributes",
+    "rollout_batch",
+]

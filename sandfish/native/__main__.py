@@ -1,0 +1,29 @@
+"""``python -m sandfish.native [--force]``: compile the plugin now (the install step), load it."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from sandfish.native.build import BuildError, build
+from sandfish.native.loader import library
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m sandfish.native",
+                                     description="build and load the native granular plugin")
+    parser.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    args = parser.parse_args(argv)
+    try:
+        path = build(force=args.force)
+    except BuildError as err:
+        print(f"sandfish.native: {err}", file=sys.stderr)
+        print("sandfish.native: the Python granular force will be used instead", file=sys.stderr)
+        return 0 if not args.force else 1
+    library()
+    print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""MJCF that carries the granular force: the ``sandfish.granular`` plugin with a medium.
+
+:func:`plugin_attributes` turns a :class:`~sandfish.media.Medium` (and bed surface, speed
+regularisation, head drag) into the plugin's ``config`` attributes (SI values as text, the
+units in plugins/granular/README.md); :func:`add_plugin` inserts the ``<extension>`` block into
+MJCF text; :func:`granular_model` compiles a body (:mod:`sandfish.models`) with it.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+
+import mujoco
+
+from sandfish import models
+from sandfish.granular import DEFAULT_V_EPS
+from sandfish.media import Medium, get_medium
+from sandfish.native.loader import PLUGIN_NAME, library
+
+__all__ = ["INSTANCE_NAME", "plugin_attributes", "add_plugin", "granular_xml", "granular_model"]
+
+INSTANCE_NAME = "granular"
+
+
+def _num(x: float) -> str:
+    return repr(float(x))
+
+
+def plugin_attributes(medium: Medium | str, z_surface: float, v_eps: float = DEFAULT_V_EPS,
+                      head_drag: float | None = None) -> dict[str, str]:
+    """The plugin's config attributes for ``medium`` (preset name or Medium), as text.
+
+    Args:
+      medium: the granular medium (eq. 20 fits of side and cap, rod areas, reference depth).
+      z_surface: world z of the bed's free surface, m (finite).
+      v_eps: speed regularisation, m/s (> 0).
+      head_drag: cap-law factor of leading faces in [0, 1]; None leaves it to the model's
+        ``sandfish_head_drag`` numeric (or 1).
+    Raises:
+      ValueError: a non-finite z_surface, v_eps <= 0, head_drag outside [0, 1].
+    """
+    med = get_medium(medium)
+    z = float(z_surface)
+    if not math.isfinite(z):
+        raise ValueError(f"z_surface must be a finite height in m, got {z_surface!r}")
+    v = float(v_eps)
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"v_eps must be finite and > 0 m/s, got {v_eps!r}")
+    attrs = {}
+    for prefix, fit in (("side", med.side), ("cap", med.cap)):
+        for key, val in zip(("cs", "cf", "cl", "gamma"), fit.as_tuple(), strict=True):
+            attrs[f"{prefix}_{key}"] = _num(val)
+    attrs.update(side_area=_num(med.rod.side_area), cap_area=_num(med.rod.cap_area),
+                 reference_depth=_num(med.reference_depth), z_surface=_num(z), v_eps=_num(v))
+    if head_drag is not None:
+        h = float(head_drag)
+        if not (math.isfinite(h) and 0.0 <= h <= 1.0):
+            raise ValueError(f"head_drag must lie in [0, 1] (1 = flat head), got {head_drag!r}")
+        attrs["head_drag"] = _num(h)
+    return attrs
+
+
+def add_plugin(xml: str, attributes: dict[str, str], timestep: float | None = None) -> str:
+    """MJCF text ``xml`` with a ``sandfish.granular`` instance configured by ``attributes``.
+
+    ``timestep`` (s), if given, replaces ``<option timestep>``. Raises ValueError if ``xml``
+    already has a sandfish.granular plugin.
+    """
+    root = ET.fromstring(xml)
+    for p in root.iter("plugin"):
+        if p.get("plugin") == PLUGIN_NAME:
+            raise ValueError(f"the MJCF already carries a {PLUGIN_NAME} plugin")
+    ext = root.find("extension")
+    if ext is None:
+        ext = ET.Element("extension")
+        after = [i for i, c in enumerate(root) if c.tag in ("compiler", "option", "include")]
+        root.insert(after[-1] + 1 if after else 0, ext)
+    plugin = ET.SubElement(ext, "plugin", {"plugin": PLUGIN_NAME})
+    inst = ET.SubElement(plugin, "instance", {"name": INSTANCE_NAME})
+    for key, value in attributes.items():
+        ET.SubElement(inst, "config", {"key": key, "value": str(value)})
+    if timestep is not None:
+        opt = root.find("option")
+        if opt is None:
+            opt = ET.Element("option")
+            root.insert(1, opt)
+        opt.set("timestep", _num(timestep))
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def granular_xml(body: str = "sandfish", medium: Medium | str = "glass-3mm-lp",
+                 z_surface: float | None = None, v_eps: float = DEFAULT_V_EPS,
+                 head_drag: float | None = None, **build_kw) -> str:
+    """MJCF of ``body`` (``sandfish.models.model_xml`` arguments in ``build_kw``) with the plugin.
+
+    ``z_surface`` defaults to the medium's reference depth (the body's mid-plane is z = 0).
+    """
+    med = get_medium(medium)
+    z = med.reference_depth if z_surface is None else z_surface
+    return add_plugin(models.model_xml(body, **build_kw),
+                      plugin_attributes(med, z, v_eps, head_drag))
+
+
+def granular_model(body: str = "sandfish", medium: Medium | str = "glass-3mm-lp",
+                   z_surface: float | None = None, v_eps: float = DEFAULT_V_EPS,
+                   head_drag: float | None = None, **build_kw) -> mujoco.MjModel:
+    """Compiled :func:`granular_xml` (loads the native plugin first).
+
+    Raises:
+      NativeUnavailable: the plugin cannot be built or loaded here.
+    """
+    library()
+    return mujoco.MjModel.from_xml_string(
+        granular_xml(body, medium, z_surface, v_eps, head_drag, **build_kw))

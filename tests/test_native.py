@@ -1,0 +1,240 @@
+"""The native plugin and implicit step against the Python reference (sandfish.granular, stepper).
+
+Forces, stiffness, per-segment vectors at seeded random states of both bodies (planar and free
+root, states straddling the bed surface, segments at rest); trajectories; checks and errors;
+the threaded batch; the fallback where the plugin cannot be built.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import re
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+from mujoco import rollout
+
+from sandfish import kinematics, models, native, swim
+from sandfish.granular import GranularForce
+from sandfish.stepper import ImplicitStepper, SimulationError
+
+CASES = [("sandfish", "tapered", "glass-3mm-lp"), ("sandfish", "uniform", "glass-3mm-cp"),
+         ("robot", None, "plastic-6mm")]
+FREQ = {"sandfish": 2.0, "robot": 0.5}
+
+
+def _pair(body, shape, medium, root="planar", z_surface=0.05, v_eps=2e-3):
+    """(native model, Python model, Python GranularForce) of the same body and medium."""
+    kw = {"shape": shape} if shape else {}
+    mn = native.granular_model(body, medium, z_surface=z_surface, v_eps=v_eps, root=root, **kw)
+    mp = models.build_model(body, root=root, **kw)
+    return mn, mp, GranularForce(mp, medium, z_surface, v_eps, backend="numpy")
+
+
+def _random_state(model, data, rng, half_height):
+    mujoco.mj_resetData(model, data)
+    data.qpos[:] = model.qpos0
+    nj = model.nq - (7 if model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE else 3)
+    data.qpos[-nj:] = rng.uniform(-1.0, 1.0, nj)
+    if model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE:
+        data.qpos[2] = rng.uniform(-1.5, 0.8) * half_height  # below or across the surface
+        quat = rng.normal(size=4)
+        data.qpos[3:7] = quat / np.linalg.norm(quat)
+    data.qvel[:] = rng.normal(0.0, 0.3, model.nv) * rng.choice([0.0, 1e-3, 1.0], model.nv)
+
+
+def _rel(a, b):
+    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
+
+
+@pytest.mark.parametrize("root", ["planar", "free"])
+@pytest.mark.parametrize("body,shape,medium", CASES)
+def test_forces_and_stiffness_agree_with_python_at_random_states(body, shape, medium, root):
+    spec = models.body_spec(body, shape=shape)
+    half_h = 0.5 * float(np.max(spec.segment_heights))
+    # surface through the body for the free root (partial depth), above it for planar
+    mn, mp, gf = _pair(body, shape, medium, root, z_surface=0.0 if root == "free" else 0.05)
+    dn, dp = mujoco.MjData(mn), mujoco.MjData(mp)
+    rng = np.random.default_rng(7)
+    for _ in range(6):
+        _random_state(mn, dn, rng, half_h)
+        dp.qpos[:], dp.qvel[:] = dn.qpos, dn.qvel
+        mujoco.mj_forward(mn, dn)
+        mujoco.mj_forward(mp, dp)
+        q, k, f, t = native.granular_generalized(mn, dn)
+        q_ref, k_ref = gf.generalized(dp)
+        seg = gf.forces(dp, refresh=False)
+        assert np.max(np.abs(q_ref)) > 0
+        assert _rel(q, q_ref) < 1e-10
+        assert _rel(k, k_ref) < 1e-10
+        assert _rel(f, seg.force) < 1e-10
+        assert _rel(t, seg.torque) < 1e-10
+        # the plugin's passive force is the same Q
+        assert _rel(dn.qfrc_passive - dp.qfrc_passive, q_ref) < 1e-10
+
+
+def _gait_rows(body, model, n_steps, dt):
+    n = models.body_spec(body).n_segments
+    t = dt * np.arange(n_steps)
+    if body == "robot":
+        beta0 = kinematics.robot_beta0_for(0.2, 1.0, n)
+        return kinematics.robot_joint_angles(t, beta0, 1.0, FREQ[body], n)
+    return kinematics.sandfish_joint_angles(t, 0.22, FREQ[body], n)
+
+
+@pytest.mark.parametrize("body,shape,medium", CASES[::2])
+def test_one_second_trajectories_agree_with_python(body, shape, medium):
+    mn, mp, _ = _pair(body, shape, medium, z_surface=0.076)
+    gf = GranularForce(mp, medium, 0.076)
+    dn, dp = mujoco.MjData(mn), mujoco.MjData(mp)
+    rows = _gait_rows(body, mn, 10000, 1e-4)
+    native.NativeImplicitStepper(mn, dn, 1e-4).run_controls(rows)
+    py = ImplicitStepper(mp, dp, gf, 1e-4)
+    for row in rows:
+        py.step(row)
+    assert dn.time == pytest.approx(1.0) and dp.time == pytest.approx(1.0)
+    assert np.max(np.abs(dp.qpos[:2])) > 1e-3  # it moved
+    assert np.max(np.abs(dn.qpos - dp.qpos)) < 1e-8
+    assert _rel(dn.qvel, dp.qvel) < 1e-8
+
+
+def test_simulate_uses_native_by_default_and_matches_python():
+    fast = swim.simulate(cycles=0.5, transient_cycles=0.5)
+    ref = swim.simulate(cycles=0.5, transient_cycles=0.5, use_native=False)
+    assert fast.eta == pytest.approx(ref.eta, rel=1e-7)
+    assert np.max(np.abs(fast.com - ref.com)) < 1e-9
+    assert fast.wall_time_s < ref.wall_time_s
+
+
+def test_step_run_and_last_forces_match_python_stepper():
+    mn, mp, _ = _pair("robot", None, "plastic-6mm")
+    gf = GranularForce(mp, "plastic-6mm", 0.05)
+    dn, dp = mujoco.MjData(mn), mujoco.MjData(mp)
+    sn, sp = native.NativeImplicitStepper(mn, dn), ImplicitStepper(mp, dp, gf)
+    ctrl = np.full(mn.nu, 0.3)
+    seen = []
+    sn.run(0.01, lambda t: ctrl, on_step=lambda d: seen.append(d.time))
+    sp.run(0.01, lambda t: ctrl)
+    assert len(seen) == sn.steps == sp.steps == 100
+    assert np.max(np.abs(dn.qpos - dp.qpos)) < 1e-12
+    assert _rel(sn.last_forces, sp.last_forces) < 1e-10
+    sn.run(0.01, lambda t: ctrl)  # one native call
+    sp.run(0.01, lambda t: ctrl)
+    assert np.max(np.abs(dn.qpos - dp.qpos)) < 1e-12
+
+
+def test_errors_raise_simulation_error_or_value_error():
+    mn, mp, gf = _pair("robot", None, "plastic-6mm")
+    d = mujoco.MjData(mn)
+    s = native.NativeImplicitStepper(mn, d)
+    with pytest.raises(ValueError, match=r"ctrl must have shape"):
+        s.step(np.zeros(mn.nu + 1))
+    with pytest.raises(ValueError, match="finite"):
+        s.run_controls(np.full((2, mn.nu), np.nan))
+    with pytest.raises(ValueError, match="dt must lie"):
+        native.NativeImplicitStepper(mn, d, dt=0.0)
+    with pytest.raises(ValueError, match="no sandfish.granular plugin"):
+        native.NativeImplicitStepper(mp, mujoco.MjData(mp))
+    d.qvel[0] = np.nan
+    with pytest.raises(SimulationError, match="NaN"):
+        s.step()
+    mujoco.mj_resetData(mn, d)
+    d.qpos[mn.jnt_qposadr[mn.joint("joint_0").id]] = 3.0  # beyond the joint range
+    with pytest.raises(SimulationError, match="constraint rows active"):
+        s.step()
+
+
+def test_copied_data_and_threaded_batch_are_bit_identical():
+    m = native.granular_model("sandfish", shape="tapered")
+    rows = _gait_rows("sandfish", m, 400, 1e-4)
+    ctrl = np.stack([rows * (1.0 + 0.1 * i) for i in range(4)])
+    serial = []
+    for i in range(4):
+        d = mujoco.MjData(m)
+        native.NativeImplicitStepper(m, d).run_controls(ctrl[i])
+        serial.append(d.qpos.copy())
+    datas = [mujoco.MjData(m) for _ in range(4)]
+    native.rollout_batch(m, datas, ctrl, threads=2)
+    for i in range(4):
+        assert np.array_equal(datas[i].qpos, serial[i])
+    twin = copy.copy(datas[0])  # mj_copyData: the plugin's copy callback
+    native.NativeImplicitStepper(m, twin).run_controls(ctrl[0][:50])
+    native.NativeImplicitStepper(m, datas[0]).run_controls(ctrl[0][:50])
+    assert np.array_equal(twin.qpos, datas[0].qpos)
+    with pytest.raises(ValueError, match="own MjData"):
+        native.rollout_batch(m, [datas[0], datas[0]], ctrl[:2])
+    with pytest.raises(ValueError, match=r"ctrl must have shape"):
+        native.rollout_batch(m, datas, ctrl[:, :, :3])
+
+
+def test_plugin_runs_inside_mujoco_rollout_threads():
+    m = native.granular_model("robot", "plastic-6mm")
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    d = mujoco.MjData(m)
+    state = np.zeros(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state, spec)
+    ctrl = np.stack([np.full((300, m.nu), 0.1 * (i + 1)) for i in range(4)])
+    out, _ = rollout.rollout(m, [mujoco.MjData(m) for _ in range(2)], np.tile(state, (4, 1)),
+                             ctrl)
+    for i in (0, 3):
+        ds = mujoco.MjData(m)
+        for row in ctrl[i]:
+            ds.ctrl[:] = row
+            mujoco.mj_step(m, ds)
+        mujoco.mj_getState(m, ds, state, spec)
+        assert np.array_equal(out[i, -1], state)
+    assert np.max(np.abs(out[3, -1, 1:4])) > 0  # it moved
+
+
+@pytest.mark.parametrize("key,value", [("v_eps", "-1"), ("side_cs", "abc"), ("head_drag", "2"),
+                                       ("reference_depth", "0"), ("z_surface", "nan"),
+                                       ("cap_area", "0"), ("cap_gamma", "-0.1")])
+def test_bad_attribute_is_rejected_at_compile_naming_it(key, value):
+    xml = native.granular_xml("robot", "plastic-6mm", head_drag=1.0)
+    bad = re.sub(rf'key="{key}" value="[^"]*"', f'key="{key}" value="{value}"', xml)
+    assert bad != xml
+    with pytest.raises(ValueError, match=rf"attribute '{key}' must be"):
+        mujoco.MjModel.from_xml_string(bad)
+
+
+def test_attribute_defaults_and_python_side_checks():
+    xml = native.granular_xml("sandfish", "glass-3mm-lp", shape="tapered")
+    bare = re.sub(r'\s*<config key="(z_surface|v_eps)" value="[^"]*" />', "", xml)
+    m = mujoco.MjModel.from_xml_string(bare)  # z_surface, v_eps, head_drag from defaults
+    mp = models.build_model("sandfish", shape="tapered")
+    gf = GranularForce(mp, "glass-3mm-lp", 0.076, 2e-3, backend="numpy")
+    d, dp = mujoco.MjData(m), mujoco.MjData(mp)
+    d.qvel[:] = dp.qvel[:] = 0.05
+    mujoco.mj_forward(m, d)
+    mujoco.mj_forward(mp, dp)
+    assert _rel(native.granular_generalized(m, d)[0], gf.generalized(dp)[0]) < 1e-10
+    with pytest.raises(ValueError, match="v_eps"):
+        native.plugin_attributes("glass-3mm-lp", 0.07, v_eps=0.0)
+    with pytest.raises(ValueError, match="head_drag"):
+        native.plugin_attributes("glass-3mm-lp", 0.07, head_drag=1.5)
+    with pytest.raises(ValueError, match="already carries"):
+        native.add_plugin(xml, native.plugin_attributes("glass-3mm-lp", 0.07))
+
+
+def test_fallback_to_python_with_a_warning_where_native_is_unavailable():
+    code = ("import warnings, sandfish.swim as s\n"
+            "with warnings.catch_warnings(record=True) as w:\n"
+            "    warnings.simplefilter('always')\n"
+            "    r = s.simulate('robot', 'plastic-6mm', 0.2, 2.0, cycles=0.5,"
+            " transient_cycles=0.0)\n"
+            "print(r.eta > 0, any('using the Python granular force' in str(x.message)"
+            " for x in w))\n")
+    env = dict(os.environ, **{native.DISABLE_ENV: "1"})
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=120, check=True)
+    assert out.stdout.split() == ["True", "True"]
+
+
+def test_build_error_is_clear_and_keeps_the_library(tmp_path):
+    with pytest.raises(native.BuildError, match="C compiler 'no-such-cc' not found"):
+        native.build(force=True, compiler="no-such-cc")
+    assert native.library_path().is_file()
