@@ -45,23 +45,27 @@ def linear_r2(x, y) -> float:
     return float(1.0 - np.sum(resid**2) / total) if total > 0 else math.nan
 
 
-def cubic_peak(x, y, span: int = 3) -> tuple[float, float]:
+def cubic_peak(x, y, half_width: float = 0.08) -> tuple[float, float]:
     """(x, y) of the maximum of a third-order polynomial fitted around the largest sample.
 
-    As the paper did (figure 7a, b captions): the samples within ``span`` grid steps of the
-    largest are fitted with a cubic (at least 4 samples; fewer give the largest sample itself),
-    and its maximum on their range is found on a fine grid.
+    As the paper did (figure 7a, b captions): the samples within ``half_width`` of the largest
+    one (at least the 4 nearest to it) are fitted with a cubic, and its maximum on their range
+    is found on a fine grid. Fewer than 4 samples give the largest sample itself.
     """
     x, y = np.asarray(x, float), np.asarray(y, float)
     if x.size == 0:
         return math.nan, math.nan
     i = int(np.argmax(y))
-    lo, hi = max(0, i - span), min(x.size, i + span + 1)
-    xs, ys = x[lo:hi], y[lo:hi]
-    if xs.size < 4:
+    if x.size < 4:
         return float(x[i]), float(y[i])
+    dist = np.abs(x - x[i])
+    near = dist <= half_width + 1e-12
+    if near.sum() < 4:
+        near = np.zeros_like(near)
+        near[np.argsort(dist, kind="stable")[:4]] = True
+    xs, ys = x[near], y[near]
     coef = np.polyfit(xs, ys, 3)
-    fine = np.linspace(xs[0], xs[-1], 2001)
+    fine = np.linspace(xs.min(), xs.max(), 2001)
     val = np.polyval(coef, fine)
     j = int(np.argmax(val))
     return float(fine[j]), float(val[j])

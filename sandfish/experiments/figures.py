@@ -49,7 +49,9 @@ RFT_A_GRID = tuple(round(x, 3) for x in np.linspace(0.01, 0.6, 60))
 
 
 def _grid(quick: bool, quick_values, full_values) -> list[float]:
-    return list(quick_values if quick else full_values)
+    """The quick grid, or the full one (which contains the quick one, so that a full run after
+    a quick one reuses its points)."""
+    return list(quick_values) if quick else sorted(set(quick_values) | set(full_values))
 
 
 def _a_grid(quick: bool) -> list[float]:

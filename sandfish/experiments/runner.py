@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
+import importlib.util
 import time
 from pathlib import Path
 
@@ -109,6 +110,8 @@ def run_sweep(config: SweepConfig, store: str | Path | PointStore, *,
     """
     if fmt not in TABLE_FORMATS:
         raise ValueError(f"format must be one of {', '.join(TABLE_FORMATS)}, got {fmt!r}")
+    if fmt == "parquet" and out is not None and importlib.util.find_spec("pyarrow") is None:
+        raise ValueError("format parquet needs pyarrow (pip install pyarrow); use format csv")
     points = expand(config)
     store = store if isinstance(store, PointStore) else PointStore(store)
     t0 = time.perf_counter()
