@@ -616,3 +616,15 @@ class Domain:
         make.__name__ = make.__qualname__ = task_name
         make.__doc__ = doc
         return make
+
+
+def register_tasks(suite, domain: Domain, args_doc: str, cot_note: str, **defaults):
+    """Add the domain's ``swim`` and ``swim_efficiently`` factories to ``suite`` (tagged
+    "benchmarking"); ``cot_note`` says what the default ``cot_ref`` means. Returns both."""
+    swim = domain.factory("swim", "Swim along world +x as fast as possible: reward "
+                          "``clip(v / v*, 0, 1)``.\n" + args_doc, **defaults)
+    efficient = domain.factory(
+        "swim_efficiently", "Swim along +x at v* for little servo power: reward "
+        "``clip(v / v*, 0, 1) / (1 + P / P*)``, P* = cot_ref m g v* (default cot_ref "
+        f"{domain.cot_ref:g}: {cot_note}).\n" + args_doc, **defaults)
+    return suite.add("benchmarking")(swim), suite.add("benchmarking")(efficient)

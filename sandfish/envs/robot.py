@@ -37,7 +37,7 @@ import math
 from dm_control.utils import containers
 
 from sandfish import kinematics
-from sandfish.envs.base import Domain, Gait, SwimPhysics
+from sandfish.envs.base import Domain, Gait, SwimPhysics, register_tasks
 
 __all__ = ["SUITE", "Physics", "GAIT", "DOMAIN", "swim", "swim_efficiently"]
 
@@ -93,13 +93,5 @@ _ARGS = """
 """
 
 
-_SWIM_DOC = """Swim along world +x as fast as possible: reward ``clip(v / v*, 0, 1)``.
-"""
-_EFFICIENT_DOC = """Swim along +x at v* for little servo power: reward
-    ``clip(v / v*, 0, 1) / (1 + P / P*)``, P* = cot_ref m g v* (default cot_ref
-    1, which makes P* about the 0.9 W the A/lambda = 0.2 gait draws at 0.5 Hz).
-"""
-
-swim = SUITE.add("benchmarking")(DOMAIN.factory("swim", _SWIM_DOC + _ARGS))
-swim_efficiently = SUITE.add("benchmarking")(
-    DOMAIN.factory("swim_efficiently", _EFFICIENT_DOC + _ARGS))
+swim, swim_efficiently = register_tasks(
+    SUITE, DOMAIN, _ARGS, "P* is about the 0.9 W the A/lambda = 0.2 gait draws at 0.5 Hz")

@@ -51,7 +51,7 @@ import math
 from dm_control.utils import containers
 
 from sandfish import kinematics
-from sandfish.envs.base import Domain, Gait, SwimPhysics
+from sandfish.envs.base import Domain, Gait, SwimPhysics, register_tasks
 
 __all__ = ["SUITE", "Physics", "GAIT", "DOMAIN", "swim", "swim_efficiently"]
 
@@ -108,13 +108,5 @@ _ARGS = """
 """
 
 
-_SWIM_DOC = """Swim along world +x as fast as possible: reward ``clip(v / v*, 0, 1)``.
-"""
-_EFFICIENT_DOC = """Swim along +x at v* for little servo power: reward
-    ``clip(v / v*, 0, 1) / (1 + P / P*)``, P* = cot_ref m g v* (default cot_ref
-    50, which makes P* the 1.9 W the animal's gait draws at 2 Hz).
-"""
-
-swim = SUITE.add("benchmarking")(DOMAIN.factory("swim", _SWIM_DOC + _ARGS, shape="tapered"))
-swim_efficiently = SUITE.add("benchmarking")(
-    DOMAIN.factory("swim_efficiently", _EFFICIENT_DOC + _ARGS, shape="tapered"))
+swim, swim_efficiently = register_tasks(
+    SUITE, DOMAIN, _ARGS, "P* is the 1.9 W the animal's gait draws at 2 Hz", shape="tapered")
