@@ -86,13 +86,14 @@ def _gait_rows(body, model, n_steps, dt):
     return kinematics.sandfish_joint_angles(t, 0.22, FREQ[body], n)
 
 
-@pytest.mark.parametrize("body,shape,medium", CASES[::2])
-def test_one_second_trajectories_agree_with_python(body, shape, medium):
+@pytest.mark.parametrize("body,shape,medium,solver", [(*CASES[0], "tree"), (*CASES[2], "tree"),
+                                                      (*CASES[2], "dense")])
+def test_one_second_trajectories_agree_with_python(body, shape, medium, solver):
     mn, mp, _ = _pair(body, shape, medium, z_surface=0.076)
     gf = GranularForce(mp, medium, 0.076)
     dn, dp = mujoco.MjData(mn), mujoco.MjData(mp)
     rows = _gait_rows(body, mn, 10000, 1e-4)
-    native.NativeImplicitStepper(mn, dn, 1e-4).run_controls(rows)
+    native.NativeImplicitStepper(mn, dn, 1e-4, solver=solver).run_controls(rows)
     py = ImplicitStepper(mp, dp, gf, 1e-4)
     for row in rows:
         py.step(row)
@@ -108,6 +109,21 @@ def test_simulate_uses_native_by_default_and_matches_python():
     assert fast.eta == pytest.approx(ref.eta, rel=1e-7)
     assert np.max(np.abs(fast.com - ref.com)) < 1e-9
     assert fast.wall_time_s < ref.wall_time_s
+
+
+def test_tree_and_dense_solvers_agree_on_the_free_sandfish():
+    m = native.granular_model("sandfish", shape="tapered", root="free")
+    rows = _gait_rows("sandfish", m, 500, 1e-4)
+    out = []
+    for solver in native.SOLVERS:
+        d = mujoco.MjData(m)
+        d.qpos[2] = 0.01  # partly above the surface: depth factors below 1
+        native.NativeImplicitStepper(m, d, solver=solver).run_controls(rows)
+        out.append(d.qpos.copy())
+    assert np.max(np.abs(out[0] - out[1])) < 1e-11
+    assert np.max(np.abs(out[0][:3] - [m.qpos0[0], 0.0, 0.01])) > 1e-4
+    with pytest.raises(ValueError, match="solver must be one of"):
+        native.NativeImplicitStepper(m, mujoco.MjData(m), solver="lu")
 
 
 def test_step_run_and_last_forces_match_python_stepper():

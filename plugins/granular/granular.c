@@ -80,6 +80,7 @@ static void sf_free(sfGranular* g) {
   if (!g) return;
   free(g->geom); free(g->body); free(g->root); free(g->half); free(g->side_scale);
   free(g->face_seg); free(g->face_sign); free(g->face_scale); free(g->wrench); free(g->comp);
+  free(g->compsum);
   free(g->qfrc); free(g->seg_force); free(g->seg_torque);
   free(g->kin);
   free(g);
@@ -144,6 +145,7 @@ static sfGranular* sf_create(const mjModel* m, int instance) {
   }
   g->wrench = xcalloc(6 * m->nbody, sizeof(double));
   g->comp = xcalloc(36 * m->nbody, sizeof(double));
+  g->compsum = xcalloc(36 * m->nbody, sizeof(double));
   g->qfrc = xcalloc(m->nv, sizeof(double));
   g->seg_force = xcalloc(3 * n, sizeof(double));
   g->seg_torque = xcalloc(3 * n, sizeof(double));
@@ -253,8 +255,6 @@ void sf_evaluate(const mjModel* m, const mjData* d, sfGranular* g, int want_k) {
     int p = m->body_parentid[b];
     if (p == 0) continue;
     for (int k = 0; k < 6; k++) g->wrench[6 * p + k] += g->wrench[6 * b + k];
-    if (want_k)
-      for (int k = 0; k < 36; k++) g->comp[36 * p + k] += g->comp[36 * b + k];
   }
   for (int dof = 0; dof < m->nv; dof++) {
     const double* c = d->cdof + 6 * dof;
@@ -264,14 +264,21 @@ void sf_evaluate(const mjModel* m, const mjData* d, sfGranular* g, int want_k) {
   }
 }
 
-// K[a][b] = c_a^T C c_b with C the composite block of the deeper of the two dofs' bodies
-// (zero unless one dof's body is an ancestor of the other's). comp must be filled.
+// K[a][b] = c_a^T C c_b with C the composite (subtree sum of comp) block of the deeper of the
+// two dofs' bodies (zero unless one dof's body is an ancestor of the other's). comp must be
+// filled (an evaluation with want_k).
 void sf_stiffness(const mjModel* m, const mjData* d, sfGranular* g, double* k) {
-  int nv = m->nv;
+  int nv = m->nv, nb = m->nbody;
+  memcpy(g->compsum, g->comp, 36 * nb * sizeof(double));
+  for (int b = nb - 1; b > 0; b--) {
+    int p = m->body_parentid[b];
+    if (p == 0) continue;
+    for (int i = 0; i < 36; i++) g->compsum[36 * p + i] += g->compsum[36 * b + i];
+  }
   memset(k, 0, (size_t)nv * nv * sizeof(double));
   for (int b = 0; b < nv; b++) {
     const double* cb = d->cdof + 6 * b;
-    const double* cc = g->comp + 36 * m->dof_bodyid[b];
+    const double* cc = g->compsum + 36 * m->dof_bodyid[b];
     double y[6], z[6];
     for (int i = 0; i < 6; i++) {
       y[i] = z[i] = 0.0;

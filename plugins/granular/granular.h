@@ -28,7 +28,8 @@ typedef struct sfGranular_ {
   double *face_sign, *face_scale;  // (nf) +1 front / -1 back; area / cap_area * head_drag
   // outputs of the latest evaluation
   double* wrench;                // (nbody, 6) torque about the root's CoM, force (N m, N)
-  double* comp;                  // (nbody, 36) sum P_f^T D P_c, row-major 6x6 (if want_k)
+  double* comp;                  // (nbody, 36) per body sum P_f^T D P_c, 6x6 (if want_k)
+  double* compsum;               // (nbody, 36) subtree sums of comp (sf_stiffness)
   double* qfrc;                  // (nv) generalised granular force
   double *seg_force, *seg_torque;  // (n, 3) total force, cap torque about the centre
   double* kin;                   // (n, 17) work: e, w, w_hat, offset, u, m, s, q, depth

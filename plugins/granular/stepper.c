@@ -1,10 +1,16 @@
 // Native implicit step (twin of sandfish.stepper.ImplicitStepper.step) and a threaded batch.
 //
-// Per step of dt (s): ctrl row -> mj_forward (the plugin adds the granular Q to qfrc_passive and
-// fills its composite D blocks) -> K = -dQ/dqvel from them, M (mj_fullM), servo Kp, Kv from the
+// Per step of dt (s): ctrl row -> the forward pass (the plugin adds the granular Q to
+// qfrc_passive and fills its per-body 6x6 blocks sum P_f^T D P_c) -> servo Kp, Kv from the
 // position actuators' bias parameters (zero for a servo at its force limit) plus joint
 // stiffness and dof damping -> solve (M + dt (K + Kv) + dt^2 Kp) dv = dt qfrc_smooth
-// - dt^2 Kp v by LU with partial pivoting -> v += dv, qacc = dv / dt, mj_integratePos, time += dt.
+// - dt^2 Kp v -> v += dv, qacc = dv / dt, mj_integratePos, time += dt.
+//
+// Two solvers of the same system. SF_SOLVE_TREE (default): M and K share the form
+// A_ab = c_a^T X_deeper(a,b) c_b over the kinematic tree (X = body inertia + dt D-blocks), so
+// the system is eliminated from the leaves up in O(nv) 6x6 operations (the articulated-body
+// recursion, here for a non-symmetric X), without forming M or K. SF_SOLVE_DENSE: M from
+// mj_fullM, K from sf_stiffness, LU with partial pivoting (as the Python reference).
 
 #include <math.h>
 #include <pthread.h>
@@ -15,6 +21,7 @@
 
 enum { SF_OK = 0, SF_CONSTRAINT = 1, SF_NONFINITE = 2, SF_SINGULAR = 3, SF_NOPLUGIN = 4,
        SF_NOMEM = 5 };
+enum { SF_SOLVE_TREE = 0, SF_SOLVE_DENSE = 1 };
 
 // Solve a x = b in place (a: n x n row-major, destroyed; b -> x). Returns 0, or 1 if singular.
 static int lu_solve(double* a, double* b, int n) {
@@ -68,15 +75,16 @@ static void servo_gains(const mjModel* m, const mjData* d, double* kp, double* k
   }
 }
 
-// What the step needs of mj_forward: positions, M (no factorisation), velocities (the plugin
-// runs in mj_passive), actuation, the constraint rows (none may be active) and qfrc_smooth.
+// What the step needs of mj_forward: positions, M if need_m (no factorisation), velocities
+// (the plugin runs in mj_passive), actuation, the constraint rows (none may be active) and
+// qfrc_smooth.
 // Sensors, energy and camera/light poses are left to the next mj_forward. With xfrc_applied in
 // use, mj_fwdAcceleration projects it (and needs the factorised M).
-static void forward(const mjModel* m, mjData* d) {
+static void forward(const mjModel* m, mjData* d, int need_m) {
   mj_kinematics(m, d);
   mj_comPos(m, d);
   if (m->ntendon) mj_tendon(m, d);
-  mj_makeM(m, d);
+  if (need_m) mj_makeM(m, d);
   mj_transmission(m, d);
   mj_collision(m, d);
   mj_makeConstraint(m, d);
@@ -85,6 +93,7 @@ static void forward(const mjModel* m, mjData* d) {
   int xfrc = 0;
   for (int i = 0; i < 6 * m->nbody && !xfrc; i++) xfrc = d->xfrc_applied[i] != 0.0;
   if (xfrc) {
+    if (!need_m) mj_makeM(m, d);
     mj_factorM(m, d);
     mj_fwdAcceleration(m, d);
     return;
@@ -94,39 +103,125 @@ static void forward(const mjModel* m, mjData* d) {
                         + d->qfrc_actuator[i];
 }
 
+
+// 6x6 spatial inertia (row-major, [angular; linear]) of MuJoCo's 10-number cinert
+// (inertia about the root's CoM, first moment m c, mass m).
+static void inertia6(const double* i, double* x) {
+  double t[36] = {
+    i[0], i[3], i[4], 0, -i[8], i[7],
+    i[3], i[1], i[5], i[8], 0, -i[6],
+    i[4], i[5], i[2], -i[7], i[6], 0,
+    0, i[8], -i[7], i[9], 0, 0,
+    -i[8], 0, i[6], 0, i[9], 0,
+    i[7], -i[6], 0, 0, 0, i[9]};
+  memcpy(x, t, sizeof(t));
+}
+
+// Solve (M + dt K + diag(e)) x = r with M + dt K = [c_a^T X_deeper c_b], X_b = cinert_b +
+// dt comp_b per body; e includes dof armature. work: 62 nv doubles. Returns 0, 1 if singular.
+static int tree_solve(const mjModel* m, const mjData* d, const sfGranular* g, double dt,
+                      const double* e, const double* r, double* x, double* work) {
+  int nv = m->nv;
+  double *pm = work, *beta = pm + 36 * nv, *uu = beta + 6 * nv, *ww = uu + 6 * nv;
+  double *dd = ww + 6 * nv, *ux = dd + nv, *vel = ux + nv;  // vel: 6 nv
+  memset(pm, 0, 42 * nv * sizeof(double));  // pm and beta
+  double xb[36];
+  for (int b = 1; b < m->nbody; b++) {
+    int a = b;  // dof this body hangs on: the last dof of itself or its nearest moving ancestor
+    while (a > 0 && m->body_dofnum[a] == 0) a = m->body_parentid[a];
+    if (a <= 0) continue;
+    int dof = m->body_dofadr[a] + m->body_dofnum[a] - 1;
+    inertia6(d->cinert + 10 * b, xb);
+    const double* cb = g->comp + 36 * b;
+    double* p = pm + 36 * dof;
+    for (int k = 0; k < 36; k++) p[k] += xb[k] + dt * cb[k];
+  }
+  for (int j = nv - 1; j >= 0; j--) {
+    const double* s = d->cdof + 6 * j;
+    double *p = pm + 36 * j, *u = uu + 6 * j, *w = ww + 6 * j, *bj = beta + 6 * j;
+    double dj = e[j], sb = 0.0;
+    for (int i = 0; i < 6; i++) {
+      u[i] = w[i] = 0.0;
+      for (int k = 0; k < 6; k++) {
+        u[i] += p[6 * i + k] * s[k];
+        w[i] += p[6 * k + i] * s[k];
+      }
+      dj += s[i] * u[i];
+      sb += s[i] * bj[i];
+    }
+    if (!(fabs(dj) > 0.0) || !isfinite(dj)) return 1;
+    dd[j] = dj;
+    ux[j] = (r[j] - sb) / dj;
+    int par = m->dof_parentid[j];
+    if (par < 0) continue;
+    double *pp = pm + 36 * par, *bp = beta + 6 * par, inv = 1.0 / dj;
+    for (int i = 0; i < 6; i++) {
+      for (int k = 0; k < 6; k++) pp[6 * i + k] += p[6 * i + k] - u[i] * w[k] * inv;
+      bp[i] += bj[i] + u[i] * ux[j];
+    }
+  }
+  for (int j = 0; j < nv; j++) {
+    double* v = vel + 6 * j;
+    int par = m->dof_parentid[j];
+    if (par < 0) {
+      for (int i = 0; i < 6; i++) v[i] = 0.0;
+    } else {
+      const double *vp = vel + 6 * par, *sp = d->cdof + 6 * par;
+      for (int i = 0; i < 6; i++) v[i] = vp[i] + sp[i] * x[par];
+    }
+    const double* w = ww + 6 * j;
+    x[j] = ux[j] - (w[0] * v[0] + w[1] * v[1] + w[2] * v[2] + w[3] * v[3] + w[4] * v[4]
+                    + w[5] * v[5]) / dd[j];
+  }
+  return 0;
+}
+
 SF_API int sandfish_implicit_run(const mjModel* m, mjData* d, int nstep, double dt,
-                                 const double* ctrl, double* last_q, int* failed_step) {
+                                 const double* ctrl, double* last_q, int solver,
+                                 int* failed_step) {
   int inst = sandfish_granular_instance(m);
   if (inst < 0) return SF_NOPLUGIN;
   sfGranular* g = sf_data(m, d, inst);
-  int nv = m->nv, nu = m->nu;
+  int nv = m->nv, nu = m->nu, dense = solver == SF_SOLVE_DENSE;
   size_t nn = (size_t)nv * nv;
-  double* work = malloc((2 * nn + 4 * nv) * sizeof(double));
+  double* work = malloc(((dense ? 2 * nn : 62 * (size_t)nv) + 5 * (size_t)nv) * sizeof(double));
   if (!work) return SF_NOMEM;
-  double *mass = work, *k = work + nn, *kp = k + nn, *kv = kp + nv, *rhs = kv + nv;
+  double *kp = work, *kv = kp + nv, *rhs = kv + nv, *diag = rhs + nv, *dv = diag + nv;
+  double *mass = dv + nv, *k = mass + nn;
   int status = SF_OK;
   for (int step = 0; step < nstep; step++) {
     if (ctrl) memcpy(d->ctrl, ctrl + (size_t)step * nu, nu * sizeof(double));
     g->want_k = 1;
-    forward(m, d);
+    forward(m, d, dense);
     g->want_k = 0;
     if (d->nefc) { status = SF_CONSTRAINT; *failed_step = step; break; }
-    sf_stiffness(m, d, g, k);
-    mj_fullM(m, d, mass);
     servo_gains(m, d, kp, kv);
-    for (size_t i = 0; i < nn; i++) mass[i] += dt * k[i];
-    for (int i = 0; i < nv; i++) {
-      mass[(size_t)nv * i + i] += dt * kv[i] + dt * dt * kp[i];
-      rhs[i] = dt * d->qfrc_smooth[i] - dt * dt * kp[i] * d->qvel[i];
-    }
     int finite = 1;
-    for (int i = 0; i < nv; i++) finite = finite && isfinite(rhs[i]);
-    if (!finite) { status = SF_NONFINITE; *failed_step = step; break; }
-    if (lu_solve(mass, rhs, nv)) { status = SF_SINGULAR; *failed_step = step; break; }
     for (int i = 0; i < nv; i++) {
-      if (!isfinite(rhs[i])) finite = 0;
-      d->qacc[i] = rhs[i] / dt;
-      d->qvel[i] += rhs[i];
+      diag[i] = dt * kv[i] + dt * dt * kp[i];
+      rhs[i] = dt * d->qfrc_smooth[i] - dt * dt * kp[i] * d->qvel[i];
+      finite = finite && isfinite(rhs[i]);
+    }
+    if (!finite) { status = SF_NONFINITE; *failed_step = step; break; }
+    int singular;
+    if (dense) {
+      sf_stiffness(m, d, g, k);
+      mj_fullM(m, d, mass);
+      for (size_t i = 0; i < nn; i++) mass[i] += dt * k[i];
+      for (int i = 0; i < nv; i++) {
+        mass[(size_t)nv * i + i] += diag[i];
+        dv[i] = rhs[i];
+      }
+      singular = lu_solve(mass, dv, nv);
+    } else {
+      for (int i = 0; i < nv; i++) diag[i] += m->dof_armature[i];
+      singular = tree_solve(m, d, g, dt, diag, rhs, dv, dv + nv);
+    }
+    if (singular) { status = SF_SINGULAR; *failed_step = step; break; }
+    for (int i = 0; i < nv; i++) {
+      if (!isfinite(dv[i])) finite = 0;
+      d->qacc[i] = dv[i] / dt;
+      d->qvel[i] += dv[i];
     }
     if (!finite) { status = SF_NONFINITE; *failed_step = step; break; }
     mj_integratePos(m, d->qpos, d->qvel, dt);
@@ -141,7 +236,7 @@ SF_API int sandfish_implicit_run(const mjModel* m, mjData* d, int nstep, double 
 // threaded batch: independent (model, data) pairs, each with its own control rows
 
 typedef struct {
-  int n, nstep, next;
+  int n, nstep, next, solver;
   double dt;
   const mjModel** m;
   mjData** d;
@@ -158,15 +253,17 @@ static void* batch_worker(void* arg) {
     pthread_mutex_unlock(&b->lock);
     if (i >= b->n) return NULL;
     b->status[i] = sandfish_implicit_run(b->m[i], b->d[i], b->nstep, b->dt,
-                                         b->ctrl ? b->ctrl[i] : NULL, NULL, b->failed + i);
+                                         b->ctrl ? b->ctrl[i] : NULL, NULL, b->solver,
+                                         b->failed + i);
   }
 }
 
-// Run nstep implicit steps on each of n (m[i], d[i]) on nthread threads; status[i] as
-// sandfish_implicit_run's return value. Returns 0, or -1 if a thread could not start.
+// Run nstep implicit steps (solver as sandfish_implicit_run) on each of n (m[i], d[i]) on
+// nthread threads; status[i] as sandfish_implicit_run's return value. Returns 0, or -1 if a thread could not start.
 SF_API int sandfish_implicit_batch(int n, const mjModel** m, mjData** d, int nstep, double dt,
-                                   const double** ctrl, int nthread, int* status, int* failed) {
-  sfBatch b = {n, nstep, 0, dt, m, d, ctrl, status, failed, PTHREAD_MUTEX_INITIALIZER};
+                                   const double** ctrl, int nthread, int solver, int* status,
+                                   int* failed) {
+  sfBatch b = {n, nstep, 0, solver, dt, m, d, ctrl, status, failed, PTHREAD_MUTEX_INITIALIZER};
   if (nthread < 1) nthread = 1;
   if (nthread > n) nthread = n;
   pthread_t* th = malloc(nthread * sizeof(pthread_t));

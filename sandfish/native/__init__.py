@@ -27,12 +27,13 @@ from sandfish.native.scene import (
     granular_xml,
     plugin_attributes,
 )
-from sandfish.native.stepper import NativeImplicitStepper, granular_generalized
+from sandfish.native.stepper import SOLVERS, NativeImplicitStepper, granular_generalized
 
 __all__ = [
     "DISABLE_ENV",
     "INSTANCE_NAME",
     "PLUGIN_NAME",
+    "SOLVERS",
     "BuildError",
     "NativeImplicitStepper",
     "NativeUnavailable",

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from sandfish.native.loader import library
-from sandfish.native.stepper import status_error
+from sandfish.native.stepper import SOLVERS, status_error
 from sandfish.stepper import DEFAULT_DT, Servos, check_warnings
 
 __all__ = ["rollout_batch"]
@@ -25,7 +25,7 @@ _DP = ctypes.POINTER(ctypes.c_double)
 
 def rollout_batch(models: mujoco.MjModel | Sequence[mujoco.MjModel],
                   datas: Sequence[mujoco.MjData], ctrl: np.ndarray, dt: float = DEFAULT_DT,
-                  threads: int = 1) -> None:
+                  threads: int = 1, solver: str = "tree") -> None:
     """Advance every ``datas[i]`` by ``ctrl.shape[1]`` implicit steps of ``dt`` s, in parallel.
 
     Args:
@@ -35,6 +35,7 @@ def rollout_batch(models: mujoco.MjModel | Sequence[mujoco.MjModel],
       ctrl: (B, T, nu) control rows per rollout and step (B = len(datas)).
       dt: timestep, s, in (0, 1e-2].
       threads: worker threads (>= 1).
+      solver: "tree" or "dense" (:data:`sandfish.native.stepper.SOLVERS`).
     Raises:
       ValueError: mismatched shapes, a model without the plugin, shared data, bad dt/threads.
       SimulationError: a rollout went unstable or MuJoCo warned (the first failing index named).
@@ -46,6 +47,8 @@ def rollout_batch(models: mujoco.MjModel | Sequence[mujoco.MjModel],
         raise ValueError(f"need one model per data (or one shared), got {len(ms)} for {b}")
     if len({id(d) for d in datas}) != b:
         raise ValueError("each rollout needs its own MjData")
+    if solver not in SOLVERS:
+        raise ValueError(f"solver must be one of {tuple(SOLVERS)}, got {solver!r}")
     if not (isinstance(threads, int) and threads >= 1):
         raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
     v = float(dt)
@@ -69,8 +72,8 @@ def rollout_batch(models: mujoco.MjModel | Sequence[mujoco.MjModel],
     rows = (_DP * b)(*[c[i].ctypes.data_as(_DP) for i in range(b)])
     status = (ctypes.c_int * b)()
     failed = (ctypes.c_int * b)()
-    if lib.sandfish_implicit_batch(b, mptr, dptr, c.shape[1], v, rows, threads, status,
-                                   failed):
+    if lib.sandfish_implicit_batch(b, mptr, dptr, c.shape[1], v, rows, threads,
+                                   SOLVERS[solver], status, failed):
         raise RuntimeError("could not start the worker threads")
     for i in range(b):
         if status[i]:

@@ -21,7 +21,11 @@ import numpy as np
 from sandfish.native.loader import library
 from sandfish.stepper import DEFAULT_DT, Servos, SimulationError, check_warnings
 
-__all__ = ["NativeImplicitStepper", "status_error", "granular_generalized"]
+__all__ = ["NativeImplicitStepper", "SOLVERS", "status_error", "granular_generalized"]
+
+# "tree": O(nv) elimination over the kinematic tree (default); "dense": M and K formed, LU with
+# partial pivoting (as the Python reference). Same system, same numbers to round-off.
+SOLVERS = {"tree": 0, "dense": 1}
 
 _DP = ctypes.POINTER(ctypes.c_double)
 _MESSAGES = {
@@ -71,12 +75,17 @@ class NativeImplicitStepper:
         place).
       dt: timestep, s, in (0, 1e-2] (default :data:`sandfish.stepper.DEFAULT_DT`);
         ``model.opt.timestep`` is not used.
+      solver: "tree" (O(nv), default) or "dense" (see :data:`SOLVERS`).
     Raises:
-      ValueError: no plugin instance, unsupported actuators, or a bad dt.
+      ValueError: no plugin instance, unsupported actuators, a bad dt or solver.
       NativeUnavailable: the native library cannot be built or loaded.
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, dt: float = DEFAULT_DT):
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, dt: float = DEFAULT_DT,
+                 solver: str = "tree"):
+        if solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {tuple(SOLVERS)}, got {solver!r}")
+        self.solver = solver
         self._lib = library()
         if self._lib.sandfish_granular_instance(model._address) < 0:
             raise ValueError("model has no sandfish.granular plugin instance: build it with "
@@ -113,7 +122,7 @@ class NativeImplicitStepper:
         if rows <= 0:
             return
         status = self._lib.sandfish_implicit_run(m._address, d._address, rows, self.dt, ptr,
-                                                 _ptr(self.last_forces),
+                                                 _ptr(self.last_forces), SOLVERS[self.solver],
                                                  ctypes.byref(self._failed))
         done = rows if status == 0 else self._failed.value
         self.steps += done
