@@ -8,6 +8,7 @@ the threaded batch; the fallback where the plugin cannot be built.
 from __future__ import annotations
 
 import copy
+import json
 import os
 import re
 import subprocess
@@ -254,3 +255,12 @@ def test_build_error_is_clear_and_keeps_the_library(tmp_path):
     with pytest.raises(native.BuildError, match="C compiler 'no-such-cc' not found"):
         native.build(force=True, compiler="no-such-cc")
     assert native.library_path().is_file()
+
+
+def test_cli_bench_json_prints_the_ratios():
+    out = subprocess.run([sys.executable, "-m", "sandfish.cli", "bench", "--json"],
+                         capture_output=True, text=True, timeout=120, check=True)
+    res = json.loads(out.stdout)
+    for key in ("native_over_bare", "python_over_bare", "realtime_factor"):
+        assert np.isfinite(res[key]) and res[key] > 0
+    assert res["python_over_bare"] > res["native_over_bare"]

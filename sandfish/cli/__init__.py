@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-_COMMAND_MODULES = ("rft", "demo", "swim", "sweep", "export", "dem", "figure", "reproduce")
+_COMMAND_MODULES = ("rft", "demo", "swim", "sweep", "export", "dem", "figure", "reproduce", "bench")
 
 
 class _OneLineParser(argparse.ArgumentParser):

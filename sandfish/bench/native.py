@@ -1,0 +1,186 @@
+"""Native path against the Python path and a bare ``mj_step``: per-step cost, real time, threads.
+
+For the sandfish (tapered, planar root and free root) and the 7-segment robot, each model
+starts on its gait's t = 0 shape with the control held at the t = 0 targets, and blocks of
+steps are timed from that same state in interleaved rounds (best of rounds, so load drift hits
+every method alike), at the default dt = 1e-4 s:
+
+* bare ``mj_step`` of the model without granular force (its own implicitfast integrator);
+* Python path: :class:`~sandfish.stepper.ImplicitStepper` (numba kernel) step by step;
+* native path: :class:`~sandfish.native.NativeImplicitStepper`, the whole block in one call
+  (tree solver, the default; and the dense LU solver);
+* ``mj_step`` of the plugin-carrying model (the exported scene's loop: force explicit).
+
+``realtime_factor``: simulated seconds per wall second of a gait-driven native run (controls
+computed, vectorised, as :func:`sandfish.swim.simulate` does). Throughput: independent
+sandfish rollouts on 1 and 2 threads (:func:`sandfish.native.rollout_batch`), and
+``mujoco.rollout`` of the exported scene (plain ``mj_step`` at its timestep).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from sandfish import kinematics, models, native
+from sandfish.bench import Row
+from sandfish.granular import GranularForce
+from sandfish.native.export import SCENE_TIMESTEP
+from sandfish.stepper import DEFAULT_DT, ImplicitStepper
+
+_CASES = (("sandfish", "tapered", "planar", "glass-3mm-lp"),
+          ("sandfish", "tapered", "free", "glass-3mm-lp"),
+          ("robot", None, "planar", "plastic-6mm"))
+_GAIT = {"sandfish": (0.22, 2.0), "robot": (0.2, 0.5)}  # (A/lambda, f in Hz)
+
+
+def _gait(body, n, t):
+    a, f = _GAIT[body]
+    if body == "robot":
+        return kinematics.robot_joint_angles(t, kinematics.robot_beta0_for(a, 1.0, n), 1.0, f, n)
+    return kinematics.sandfish_joint_angles(t, a, f, n)
+
+
+def _start(model, body, n):
+    data = mujoco.MjData(model)
+    beta = _gait(body, n, 0.0)
+    joints = [model.joint(f"joint_{i}").id for i in range(n - 1)]
+    data.qpos[model.jnt_qposadr[joints]] = beta
+    data.ctrl[:] = beta
+    mujoco.mj_forward(model, data)
+    return data
+
+
+def _block(run, data, state, steps) -> float:
+    data.qpos[:], data.qvel[:], data.time = state[0], state[1], 0.0
+    t0 = time.perf_counter()
+    run(steps)
+    return (time.perf_counter() - t0) / steps
+
+
+def _case(body, shape, root, medium, steps, repeats) -> dict:
+    spec = models.body_spec(body, shape=shape, root=root)
+    n, depth = spec.n_segments, spec.burial_depth
+    kw = {"shape": shape} if shape else {}
+    bare_m = models.build_model(body, root=root, **kw)
+    bare_m.opt.timestep = DEFAULT_DT
+    plug_m = native.granular_model(body, medium, z_surface=depth, root=root, **kw)
+    plug_m.opt.timestep = DEFAULT_DT
+    bare_d, py_d, nat_d, exp_d = (_start(bare_m, body, n), _start(bare_m, body, n),
+                                  _start(plug_m, body, n), _start(plug_m, body, n))
+    py = ImplicitStepper(bare_m, py_d, GranularForce(bare_m, medium, depth))
+    nat = native.NativeImplicitStepper(plug_m, nat_d)
+    den_d = _start(plug_m, body, n)
+    den = native.NativeImplicitStepper(plug_m, den_d, solver="dense")
+
+    def loop(step):
+        def run(k):
+            for _ in range(k):
+                step()
+        return run
+
+    methods = {
+        "bare": (loop(lambda: mujoco.mj_step(bare_m, bare_d)), bare_d),
+        "python": (loop(py.step), py_d),
+        "native": (lambda k: nat.run_controls(None, k), nat_d),
+        "dense": (lambda k: den.run_controls(None, k), den_d),
+        "explicit": (loop(lambda: mujoco.mj_step(plug_m, exp_d)), exp_d),
+    }
+    states = {k: (d.qpos.copy(), d.qvel.copy()) for k, (_, d) in methods.items()}
+    best = dict.fromkeys(methods, float("inf"))
+    for _ in range(repeats):
+        for name, (run, data) in methods.items():
+            best[name] = min(best[name], _block(run, data, states[name], steps))
+    return best
+
+
+def realtime_factor(duration: float = 1.0) -> float:
+    """Simulated seconds per wall second: the tapered sandfish on its gait, native path."""
+    model = native.granular_model("sandfish", "glass-3mm-lp", shape="tapered")
+    n = models.body_spec("sandfish", shape="tapered").n_segments
+    data = _start(model, "sandfish", n)
+    stepper = native.NativeImplicitStepper(model, data)
+    block = int(round(1.0 / 48 / DEFAULT_DT))  # simulate()'s sample interval at 2 Hz
+    t0 = time.perf_counter()
+    while data.time < duration - 1e-9:
+        t = data.time + DEFAULT_DT * np.arange(block)
+        stepper.run_controls(_gait("sandfish", n, t) + 1e-3 * kinematics.sandfish_joint_velocities(
+            t, 0.22, 2.0, n))
+    return data.time / (time.perf_counter() - t0)
+
+
+def throughput(threads: int, rollouts: int = 4, steps: int = 1000) -> float:
+    """Sandfish steps per wall second of ``rollouts`` native rollouts on ``threads`` threads."""
+    model = native.granular_model("sandfish", "glass-3mm-lp", shape="tapered")
+    n = models.body_spec("sandfish", shape="tapered").n_segments
+    t = DEFAULT_DT * np.arange(steps)
+    rows = _gait("sandfish", n, t)
+    ctrl = np.stack([rows * (1.0 + 0.05 * i) for i in range(rollouts)])
+    datas = [_start(model, "sandfish", n) for _ in range(rollouts)]
+    t0 = time.perf_counter()
+    native.rollout_batch(model, datas, ctrl, threads=threads)
+    return rollouts * steps / (time.perf_counter() - t0)
+
+
+def mujoco_rollout_throughput(threads: int, rollouts: int = 4, steps: int = 1000) -> float:
+    """Steps per second of ``mujoco.rollout`` on the exported sandfish scene (plain mj_step)."""
+    model = native.granular_model("sandfish", "glass-3mm-lp", shape="tapered")
+    model.opt.timestep = SCENE_TIMESTEP["sandfish"]
+    n = models.body_spec("sandfish", shape="tapered").n_segments
+    data = _start(model, "sandfish", n)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.zeros(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, state, spec)
+    ctrl = np.tile(_gait("sandfish", n, model.opt.timestep * np.arange(steps)), (rollouts, 1, 1))
+    datas = [mujoco.MjData(model) for _ in range(threads)]
+    t0 = time.perf_counter()
+    rollout.rollout(model, datas, np.tile(state, (rollouts, 1)), ctrl)
+    return rollouts * steps / (time.perf_counter() - t0)
+
+
+def summary(quick: bool = True) -> dict:
+    """The headline numbers of ``sandfish bench`` (planar tapered sandfish, dt = 1e-4 s)."""
+    steps, repeats = (500, 5) if quick else (2000, 7)
+    best = _case("sandfish", "tapered", "planar", "glass-3mm-lp", steps, repeats)
+    return {"native_over_bare": best["native"] / best["bare"],
+            "python_over_bare": best["python"] / best["bare"],
+            "explicit_plugin_over_bare": best["explicit"] / best["bare"],
+            "bare_us_per_step": best["bare"] * 1e6,
+            "native_us_per_step": best["native"] * 1e6,
+            "python_us_per_step": best["python"] * 1e6,
+            "realtime_factor": realtime_factor(0.5 if quick else 2.0),
+            "dt": DEFAULT_DT, "load_average_1min": os.getloadavg()[0]}
+
+
+def run(quick: bool = False) -> list[Row]:
+    steps, repeats = (300, 3) if quick else (1000, 5)
+    load = f"load avg {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+    rows = []
+    for body, shape, root, medium in _CASES:
+        best = _case(body, shape, root, medium, steps, repeats)
+        label = f"{body} {shape or 'box'} {root}"
+        ref = best["bare"]
+        rows.append(Row("native", f"{label}: bare mj_step", 1.0 / ref, "steps/s",
+                        f"{ref * 1e6:.1f} us/step, no granular force; {load}"))
+        for name, what in (("python", "Python path (ImplicitStepper, numba)"),
+                           ("native", "native path (NativeImplicitStepper, tree)"),
+                           ("dense", "native path, dense LU solver"),
+                           ("explicit", "mj_step + plugin (explicit, scene loop)")):
+            rows.append(Row("native", f"{label}: {what}", 1.0 / best[name], "steps/s",
+                            f"{best[name] / ref:.2f} x bare step"))
+    rows.append(Row("native", "sandfish tapered planar: realtime_factor (native, gait)",
+                    realtime_factor(1.0 if quick else 3.0), "sim s / wall s",
+                    f"dt = {DEFAULT_DT} s; {load}"))
+    for threads in (1, 2):
+        rows.append(Row("native", f"rollout_batch, 4 sandfish rollouts, {threads} thread(s)",
+                        throughput(threads, steps=500 if quick else 2000), "steps/s",
+                        f"native implicit step; {load}"))
+    for threads in (1, 2):
+        rows.append(Row("native", f"mujoco.rollout, exported sandfish scene, {threads} thread(s)",
+                        mujoco_rollout_throughput(threads, steps=500 if quick else 2000),
+                        "steps/s", f"plain mj_step, dt = {SCENE_TIMESTEP['sandfish']} s; {load}"))
+    return rows
