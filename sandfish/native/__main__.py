@@ -1,4 +1,5 @@
-"""``python -m sandfish.native [--force]``: compile the plugin now (the install step), load it."""
+"""``python -m sandfish.native [--force] [--scenes DIR]``: compile and load the plugin (the install
+step); ``--scenes`` also writes the plugin-carrying scenes (``sandfish.native.export``)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m sandfish.native",
                                      description="build and load the native granular plugin")
     parser.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    parser.add_argument("--scenes", metavar="DIR", default=None,
+                        help="write models/<body>/scene_granular*.xml under DIR")
     args = parser.parse_args(argv)
     try:
         path = build(force=args.force)
@@ -22,6 +25,11 @@ def main(argv=None) -> int:
         return 0 if not args.force else 1
     library()
     print(path)
+    if args.scenes:
+        from sandfish.native.export import export_granular_scenes
+
+        for p in export_granular_scenes(args.scenes):
+            print(p)
     return 0
 
 

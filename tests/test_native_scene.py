@@ -1,0 +1,88 @@
+"""Exported scenes with the plugin: reproducible, reload from their XML alone, stable in mj_step."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from sandfish import models, native, swim
+from sandfish.native.explicit import explicit_swim
+from sandfish.native.export import SCENE_TIMESTEP, SCENES, export_granular_scenes
+from sandfish.stepper import check_warnings
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("body,shape,medium,name", SCENES)
+def test_committed_scenes_are_what_the_exporter_writes(body, shape, medium, name, tmp_path):
+    export_granular_scenes(tmp_path)
+    assert (ROOT / "models" / body / name).read_text() == (tmp_path / body / name).read_text()
+
+
+def _steps(model, data, n):
+    ctrl = 0.4 * np.sin(np.arange(model.nu))
+    for _ in range(n):
+        data.ctrl[:] = ctrl
+        mujoco.mj_step(model, data)
+    return data.qpos.copy()
+
+
+def test_exported_scene_reloads_from_its_xml_alone_and_reproduces_the_trajectory(tmp_path):
+    paths = export_granular_scenes(tmp_path, with_models=True)
+    scene = next(p for p in paths if p.name == "scene_granular_tapered.xml")
+    lib = native.library().path
+    code = textwrap.dedent(f"""
+        import mujoco, numpy as np
+        mujoco.mj_loadPluginLibrary({str(lib)!r})
+        m = mujoco.MjModel.from_xml_path({str(scene)!r})
+        d = mujoco.MjData(m)
+        ctrl = 0.4 * np.sin(np.arange(m.nu))
+        for _ in range(400):
+            d.ctrl[:] = ctrl
+            mujoco.mj_step(m, d)
+        print(m.opt.timestep, *d.qpos.tolist())
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True, cwd=tmp_path)
+    dt, *qpos = map(float, out.stdout.split())
+    assert dt == SCENE_TIMESTEP["sandfish"]
+    # the same body, medium and bed built from Python, not from the file
+    spec = models.body_spec("sandfish", shape="tapered")
+    ref = native.granular_model("sandfish", "glass-3mm-lp", z_surface=spec.burial_depth,
+                                shape="tapered")
+    ref.opt.timestep = dt
+    expected = _steps(ref, mujoco.MjData(ref), 400)
+    assert np.max(np.abs(expected - ref.qpos0)) > 1e-5  # it moved
+    assert np.max(np.abs(np.array(qpos) - expected)) < 1e-12
+    # and the native implicit step on the reloaded model matches the Python-built one
+    loaded = mujoco.MjModel.from_xml_path(str(scene))
+    rows = np.tile(0.3 * np.cos(np.arange(loaded.nu)), (200, 1))
+    a, b = mujoco.MjData(loaded), mujoco.MjData(ref)
+    native.NativeImplicitStepper(loaded, a).run_controls(rows)
+    native.NativeImplicitStepper(ref, b).run_controls(rows)
+    assert np.array_equal(a.qpos, b.qpos)
+
+
+def test_exported_sandfish_scene_is_stable_in_mj_step_at_rest_and_after_a_jump():
+    m = mujoco.MjModel.from_xml_path(str(ROOT / "models/sandfish/scene_granular_tapered.xml"))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+    for k in range(int(round(0.04 / m.opt.timestep))):
+        if k == 1000:
+            d.ctrl[:] = 0.3  # a slider jump in the viewer
+        mujoco.mj_step(m, d)
+    check_warnings(d)
+    assert np.all(np.isfinite(d.qvel)) and np.max(np.abs(d.qvel)) < 50.0
+
+
+def test_swimming_eta_through_mj_step_at_the_scene_timestep_is_within_1_percent():
+    ref = swim.simulate(cycles=0.5, transient_cycles=0.5)
+    viewer = explicit_swim(cycles=0.5, transient_cycles=0.5, dt=SCENE_TIMESTEP["sandfish"])
+    assert viewer.eta == pytest.approx(ref.eta, rel=0.01)
+    assert viewer.steps == 5 * ref.steps
