@@ -52,7 +52,8 @@ def _run(env, recorder, actions):
 
 
 def test_granular_force_acts_at_every_substep():
-    env = _env()
+    # the Python step, instrumented; the native step is checked against it below
+    env = _env(stepper="python")
     env.reset()
     physics = env.physics
     rec = _Recorder(physics.granular)
@@ -71,10 +72,10 @@ def test_granular_force_acts_at_every_substep():
 
 def test_holding_the_force_over_substeps_gives_another_motion():
     gait = [0.9, 1.0, 0.5]
-    ref = _env()
+    ref = _env(stepper="python")
     rec = _Recorder(ref.physics.granular)
     com, _ = _run(ref, rec, [gait] * 4)
-    held = _env()
+    held = _env(stepper="python")
     hrec = _Recorder(held.physics.granular, hold=True)
     com_h, _ = _run(held, hrec, [gait] * 4)
     # a force held for the 500 substeps of each control step moves the body elsewhere (measured:
@@ -82,6 +83,22 @@ def test_holding_the_force_over_substeps_gives_another_motion():
     travel = np.linalg.norm(com[:2])
     assert travel > 0.02
     assert np.linalg.norm(com_h[:2] - com[:2]) > 0.05 * travel
+
+
+@pytest.mark.parametrize("domain", ["robot", "sandfish"])
+def test_native_step_matches_the_instrumented_python_step(domain):
+    """The native path (engine plugin, force in every substep's mj_forward) follows the Python
+    path whose per-substep force is checked above, to round-off."""
+    out = {}
+    for kind in ("native", "python"):
+        env = _env(domain, stepper=kind)
+        assert env.physics.stepper_kind == kind
+        env.reset()
+        for _ in range(3):
+            env.step(env.task.initial_gait)
+        out[kind] = (env.physics.data.qpos.copy(), env.physics.data.qvel.copy())
+    np.testing.assert_allclose(out["native"][0], out["python"][0], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(out["native"][1], out["python"][1], rtol=1e-7, atol=1e-7)
 
 
 def test_matches_simulate_under_the_animal_gait_within_2_percent():
@@ -134,7 +151,7 @@ def test_joints_mode_holds_targets():
 
 
 def test_physics_quantities():
-    env = _env("sandfish", time_limit=0.1)
+    env = _env("sandfish", "swim_efficiently", time_limit=0.1)
     ts = env.reset()
     physics = env.physics
     assert abs(physics.mean_heading()) < 1e-12  # starts with the mean axis along +x
@@ -143,11 +160,16 @@ def test_physics_quantities():
     while not ts.last():
         ts = env.step([0.22, 1.0, 2.0])
     v = physics.step_velocity()
-    assert v[0] > 0.02 and ts.reward == pytest.approx(min(v[0] / env.task.target_speed, 1.0))
+    assert v[0] > 0.02
+    assert ts.reward == pytest.approx(min(v[0] / env.task.target_speed, 1.0)
+                                      / (1.0 + physics.step_power() / env.task.reference_power))
     forces = physics.segment_forces()
     assert forces.force.shape == (50, 3) and np.all(np.isfinite(forces.force))
     assert physics.step_power() > 0.0
     np.testing.assert_allclose(physics.com_velocity()[2], 0.0, atol=1e-12)
+    swim = _env("sandfish", time_limit=0.1)  # swim does not record power
+    with pytest.raises(RuntimeError, match="record_power"):
+        swim.physics.step_power()
 
 
 def test_swim_efficiently_reward_formula():
@@ -174,6 +196,7 @@ def test_swim_efficiently_reward_formula():
     ({"initial_phase": 7.0}, "initial_phase must lie in"),
     ({"colour": "red"}, "'colour' is not a robot/swim argument"),
     ({"cot_ref": 2.0}, "'cot_ref' is not a robot/swim argument"),
+    ({"stepper": "gpu"}, "stepper must be one of auto, native, python"),
 ])
 def test_bad_arguments_raise_value_error(kwargs, message):
     with pytest.raises(ValueError, match=_escape(message)):

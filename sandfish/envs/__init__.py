@@ -18,10 +18,10 @@ from __future__ import annotations
 import inspect
 
 from sandfish.envs import robot, sandfish
-from sandfish.envs.base import ACTION_MODES, PACKINGS, STEPPER, SwimPhysics
+from sandfish.envs.base import ACTION_MODES, PACKINGS, STEPPERS, SwimPhysics, resolve_stepper
 
 __all__ = ["load", "ALL_TASKS", "BENCHMARKING", "TASKS_BY_DOMAIN", "DOMAINS", "ACTION_MODES",
-           "PACKINGS", "STEPPER", "SwimPhysics"]
+           "PACKINGS", "STEPPERS", "SwimPhysics", "resolve_stepper"]
 
 DOMAINS = {"sandfish": sandfish, "robot": robot}
 

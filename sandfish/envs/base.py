@@ -10,8 +10,11 @@ the task sets before the step is held across substeps except the agent's action.
 Controller state lives in ``data.userdata`` (slots below), so ``physics.copy()``, pickling and
 ``mj_getState(mjSTATE_INTEGRATION)`` carry it with the MuJoCo state.
 
-The stepper class is chosen in one place, :data:`STEPPER` (any class with
-``ImplicitStepper``'s interface: ``(model, data, granular, dt)``, ``step(ctrl)``).
+The stepper is chosen in one place, :func:`resolve_stepper` / :func:`make_stepper`: the native
+(C) implicit step with the ``sandfish.granular`` engine plugin where it loads
+(:mod:`sandfish.native`), else the Python :class:`~sandfish.stepper.ImplicitStepper`; the task
+argument ``stepper`` ("auto", "native", "python") overrides it. Both evaluate the force from
+every substep's own state (the plugin inside each substep's ``mj_forward``).
 
 Frames and units: world frame, z up, SI (m, s, kg, N, rad). The bed's free surface is the plane
 ``z = depth`` above the body's mid-plane ``z = 0``; swimming "forward" means along world +x.
@@ -33,7 +36,7 @@ from dm_control.suite import base
 from dm_control.utils import rewards
 from dm_env import specs
 
-from sandfish import models
+from sandfish import models, native
 from sandfish.granular import DEFAULT_V_EPS, GranularForce, SegmentForces
 from sandfish.media import MEDIA, Medium, get_medium
 from sandfish.models.mjcf import model_filename, spec_model_xml, spec_scene_xml
@@ -42,7 +45,9 @@ from sandfish.stepper import DEFAULT_DT, ImplicitStepper, check_warnings
 from sandfish.validation import check_in_range
 
 __all__ = [
-    "STEPPER",
+    "STEPPERS",
+    "resolve_stepper",
+    "make_stepper",
     "ACTION_MODES",
     "PACKINGS",
     "GRAVITY",
@@ -54,8 +59,7 @@ __all__ = [
     "make_environment",
 ]
 
-# The one place the stepper is chosen; the native stepper has the same interface.
-STEPPER = ImplicitStepper
+STEPPERS = ("auto", "native", "python")
 
 ACTION_MODES = ("gait", "joints")
 PACKINGS = ("LP", "CP")
@@ -65,6 +69,7 @@ _TWO_PI = 2.0 * math.pi
 # data.userdata slots (nuserdata = _N_USERDATA)
 _GAIT_ON, _PHASE, _AMP, _XI, _FREQ, _X0, _Y0, _WORK, _DURATION = range(9)
 _N_USERDATA = 9
+_STATE = mj.mjtState.mjSTATE_INTEGRATION  # what a pickle carries (incl. time and userdata)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,6 +110,31 @@ class Gait:
         return p
 
 
+def resolve_stepper(stepper: str = "auto") -> str:
+    """"native" or "python": the implicit step an environment runs (the one place it is chosen).
+
+    "auto" takes the native step where its library builds and loads (else the Python one, with
+    one warning); "native" requires it (raises ``sandfish.native.NativeUnavailable``).
+    """
+    if stepper not in STEPPERS:
+        raise ValueError(f"stepper must be one of {', '.join(STEPPERS)}, got {stepper!r}")
+    if stepper == "native":
+        native.library()
+        return "native"
+    if stepper == "python":
+        return "python"
+    return "native" if native.load() is not None else "python"
+
+
+def make_stepper(kind: str, model: mj.MjModel, data: mj.MjData, medium: Medium,
+                 z_surface: float, v_eps: float, dt: float):
+    """The stepper of ``kind`` ("native": the model carries the plugin; "python")."""
+    if kind == "native":
+        return native.NativeImplicitStepper(model, data, dt=dt)
+    granular = GranularForce(model, medium, z_surface=z_surface, v_eps=v_eps)
+    return ImplicitStepper(model, data, granular, dt=dt)
+
+
 def resolve_medium(medium: str | Medium, packing: str) -> Medium:
     """The :class:`~sandfish.media.Medium` for a grain name (or preset) and a packing.
 
@@ -136,13 +166,14 @@ def _check_real(name, value, lo, hi, unit, lo_open=False) -> float:
 
 
 
-def scene_and_assets(spec: BodySpec, depth: float) -> tuple[str, dict]:
+def scene_and_assets(spec: BodySpec, depth: float, plugin: dict | None = None) -> tuple[str, dict]:
     """The environment's MJCF: the body's model file and its scene with the bed at ``depth``.
 
     The scene (:func:`sandfish.models.mjcf.spec_scene_xml`) gets a top-view camera ``track``
     that follows the body's centre of mass, a visual bed long enough for a few body lengths of
     swimming, and ``nuserdata`` for the controller state. The model's hinges are unlimited (the
     implicit step has no constraint rows); the servo ``ctrlrange`` bounds the joint targets.
+    ``plugin``: the ``sandfish.granular`` plugin's attributes to add to the model file.
     """
     bed = (max(spec.bed_size[0], 12.0 * spec.length), spec.bed_size[1], spec.bed_size[2])
     spec = dataclasses.replace(spec, burial_depth=depth, bed_size=bed)
@@ -160,8 +191,10 @@ def scene_and_assets(spec: BodySpec, depth: float) -> tuple[str, dict]:
     for joint in body.iter("joint"):
         if joint.get("range") is not None:
             joint.set("limited", "false")
-    return (ET.tostring(root, encoding="unicode"),
-            {name: ET.tostring(body, encoding="unicode").encode()})
+    body_xml = ET.tostring(body, encoding="unicode")
+    if plugin is not None:
+        body_xml = native.add_plugin(body_xml, plugin)
+    return ET.tostring(root, encoding="unicode"), {name: body_xml.encode()}
 
 
 class SwimPhysics(mujoco.Physics):
@@ -177,19 +210,32 @@ class SwimPhysics(mujoco.Physics):
 
     @classmethod
     def build(cls, spec: BodySpec, medium: Medium, depth: float, dt: float = DEFAULT_DT,
-              v_eps: float = DEFAULT_V_EPS) -> SwimPhysics:
+              v_eps: float = DEFAULT_V_EPS, stepper: str = "auto",
+              record_power: bool = False) -> SwimPhysics:
         """Compile ``spec``'s scene with the bed surface ``depth`` m above the body's mid-plane
-        (``z = 0``) and attach the granular force of ``medium``."""
-        xml, assets = scene_and_assets(spec, depth)
+        (``z = 0``) and attach the granular force of ``medium``.
+
+        Args:
+          dt: physics substep, s. v_eps: speed regularisation of the force, m/s.
+          stepper: "auto", "native" or "python" (:func:`resolve_stepper`).
+          record_power: record the servo power of every substep (:meth:`step_power`); costs a
+            return to Python per substep on the native path.
+        """
+        kind = resolve_stepper(stepper)
+        plugin = (native.plugin_attributes(medium, depth, v_eps) if kind == "native"
+                  else None)
+        xml, assets = scene_and_assets(spec, depth, plugin)
         physics = cls.from_xml_string(xml, assets=assets)
         physics.model.opt.timestep = dt
         physics._configure({"spec": spec, "medium": medium, "depth": float(depth),
-                            "v_eps": float(v_eps)})
+                            "v_eps": float(v_eps), "stepper": kind, "dt": float(dt),
+                            "record_power": bool(record_power)})
         return physics
 
     def _configure(self, config: dict) -> None:
         self._config = config
         self._stepper = None
+        self._granular = None
         spec: BodySpec = config["spec"]
         n = spec.n_segments
         self._joints = [f"joint_{i}" for i in range(n - 1)]
@@ -204,12 +250,21 @@ class SwimPhysics(mujoco.Physics):
         return new
 
     def __getstate__(self):
-        return (self.data, self._config)
+        # Not the raw MjData: its pickle would copy the native plugin's data pointer (two owners,
+        # a double free). The configuration plus the full integration state rebuild it exactly.
+        state = np.empty(mj.mj_stateSize(self.model.ptr, _STATE))
+        mj.mj_getState(self.model.ptr, self.data.ptr, state, _STATE)
+        return (self._config, state)
 
     def __setstate__(self, state):
-        data, config = state
-        super().__setstate__(data)
+        config, values = state
+        fresh = type(self).build(config["spec"], config["medium"], config["depth"],
+                                 config["dt"], config["v_eps"], config["stepper"],
+                                 config["record_power"])
+        super().__setstate__(fresh.data)
         self._configure(config)
+        mj.mj_setState(self.model.ptr, self.data.ptr, values, _STATE)
+        mj.mj_forward(self.model.ptr, self.data.ptr)
 
     # --- configuration ----------------------------------------------------------------------
     @property
@@ -232,19 +287,30 @@ class SwimPhysics(mujoco.Physics):
         return self.spec.n_segments
 
     @property
+    def stepper_kind(self) -> str:
+        """"native" (C step, engine plugin) or "python" (:class:`ImplicitStepper`)."""
+        return self._config["stepper"]
+
+    @property
     def stepper(self):
         """The stepper of the current ``data`` (built on first use, rebuilt after a reload)."""
         raw_model, raw_data = self.model.ptr, self.data.ptr
         if self._stepper is None or self._stepper.data is not raw_data:
-            granular = GranularForce(raw_model, self.medium, z_surface=self.depth,
-                                     v_eps=self._config["v_eps"])
-            self._stepper = STEPPER(raw_model, raw_data, granular, dt=self.timestep())
+            self._stepper = make_stepper(self.stepper_kind, raw_model, raw_data, self.medium,
+                                         self.depth, self._config["v_eps"], self.timestep())
         return self._stepper
 
     @property
     def granular(self) -> GranularForce:
-        """The granular force model (:class:`~sandfish.granular.GranularForce`)."""
-        return self.stepper.granular
+        """The Python granular force model (:class:`~sandfish.granular.GranularForce`): the
+        stepper's own on the Python path, the plugin's reference twin on the native path."""
+        stepper = self.stepper
+        if isinstance(stepper, ImplicitStepper):
+            return stepper.granular
+        if self._granular is None or self._granular.model is not self.model.ptr:
+            self._granular = GranularForce(self.model.ptr, self.medium, z_surface=self.depth,
+                                           v_eps=self._config["v_eps"])
+        return self._granular
 
     # --- stepping ---------------------------------------------------------------------------
     def step(self, nstep: int = 1) -> None:
@@ -279,11 +345,16 @@ class SwimPhysics(mujoco.Physics):
                        + self._lead * self.GAIT.rates(phases, params, n))
         work = 0.0
         with self.check_invalid_state():
-            for k in range(nstep):
-                stepper.step(targets[k] if gait_on else None)
-                # |servo torque x joint speed| at the substep's start state
-                work += float(np.sum(np.abs(data_ptr.actuator_force
-                                            * data_ptr.actuator_velocity))) * dt
+            if self.stepper_kind == "native" and not self._config["record_power"]:
+                # one compiled call for the whole control step, one control row per substep
+                stepper.run_controls(targets if gait_on else None, nstep)
+            else:
+                for k in range(nstep):
+                    stepper.step(targets[k] if gait_on else None)
+                    if self._config["record_power"]:
+                        # |servo torque x joint speed| at the substep's start state
+                        work += float(np.sum(np.abs(data_ptr.actuator_force
+                                                    * data_ptr.actuator_velocity))) * dt
             if gait_on:
                 u[_PHASE] = phase0 + dphase * nstep
             u[_PHASE] = math.fmod(u[_PHASE], _TWO_PI)
@@ -356,7 +427,15 @@ class SwimPhysics(mujoco.Physics):
     def step_power(self) -> float:
         """Mean mechanical power of the servos over the latest :meth:`step`, W:
         ``sum_j |tau_j q'_j|`` (servo torque times joint speed, each substep's start state),
-        time-averaged. Negative work is counted as cost (the servos cannot recover it)."""
+        time-averaged. Negative work is counted as cost (the servos cannot recover it).
+
+        Raises:
+          RuntimeError: the physics was built without ``record_power`` (only the
+            ``swim_efficiently`` task records it).
+        """
+        if not self._config["record_power"]:
+            raise RuntimeError("step_power needs a physics built with record_power=True "
+                               "(the swim_efficiently task)")
         u = self.data.userdata
         return float(u[_WORK] / u[_DURATION]) if u[_DURATION] > 0.0 else 0.0
 
@@ -582,12 +661,13 @@ class Domain:
     def environment(self, task_name: str, *, time_limit=None, random=None,
                     action_mode: str = "gait", medium=None, packing: str = "LP", depth=None,
                     n_segments=None, shape=None, target_speed=None, initial_gait=None,
-                    initial_phase=None, cot_ref=None,
+                    initial_phase=None, cot_ref=None, stepper: str = "auto",
                     environment_kwargs=None) -> control.Environment:
         """Build a task environment of this domain (arguments: see the domain's factories)."""
         spec, med, depth = body_and_medium(self.body, medium or self.medium, packing, depth,
                                            n_segments, shape)
-        physics = self.physics.build(spec, med, depth)
+        physics = self.physics.build(spec, med, depth, stepper=stepper,
+                                     record_power=task_name == "swim_efficiently")
         gait = self.physics.GAIT
         speed = self.default_target_speed(spec) if target_speed is None else target_speed
         start = self.initial_gait if initial_gait is None else initial_gait

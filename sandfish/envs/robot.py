@@ -89,6 +89,7 @@ _ARGS = """
       initial_gait: gait at the start (beta_0, xi, f); default (0.899 rad, 1, 0.5 Hz).
       initial_phase: wave phase at the start, rad; default drawn from ``random``.
       cot_ref: swim_efficiently only: reference cost of transport (dimensionless).
+      stepper: "auto" (native C step where it loads, default), "native" or "python".
       environment_kwargs: passed to ``control.Environment`` (e.g. ``control_timestep``).
 """
 

@@ -104,6 +104,7 @@ _ARGS = """
       initial_gait: gait at the start (A/lambda, xi, f); default (0.22, 1, 2 Hz).
       initial_phase: wave phase at the start, rad; default drawn from ``random``.
       cot_ref: swim_efficiently only: reference cost of transport (dimensionless).
+      stepper: "auto" (native C step where it loads, default), "native" or "python".
       environment_kwargs: passed to ``control.Environment`` (e.g. ``control_timestep``).
 """
 
