@@ -10,7 +10,6 @@ MJCF that carries it (:mod:`~sandfish.native.scene`), steps it implicitly in C
 and returns None, and :func:`sandfish.swim.simulate` uses the Python path.
 """
 
-from sandfish.native.batch import rollout_batch
 from sandfish.native.build import BuildError, build, library_path
 from sandfish.native.loader import (
     DISABLE_ENV,
@@ -19,15 +18,26 @@ from sandfish.native.loader import (
     available,
     library,
     load,
+    load_for_mujoco,
 )
-from sandfish.native.scene import (
-    INSTANCE_NAME,
-    add_plugin,
-    granular_model,
-    granular_xml,
-    plugin_attributes,
-)
-from sandfish.native.stepper import SOLVERS, NativeImplicitStepper, granular_generalized
+
+# Loaded on first use, so ``import sandfish.native`` (and MuJoCo's plugin entry point) stays
+# light: name -> submodule.
+_LAZY = {
+    "rollout_batch": "batch",
+    "INSTANCE_NAME": "scene", "add_plugin": "scene", "granular_model": "scene",
+    "granular_xml": "scene", "plugin_attributes": "scene",
+    "SOLVERS": "stepper", "NativeImplicitStepper": "stepper", "granular_generalized": "stepper",
+}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f"sandfish.native.{_LAZY[name]}"), name)
+    raise AttributeError(f"module 'sandfish.native' has no attribute {name!r}")
+
 
 __all__ = [
     "DISABLE_ENV",
@@ -46,6 +56,7 @@ __all__ = [
     "library",
     "library_path",
     "load",
+    "load_for_mujoco",
     "plugin_attributes",
     "rollout_batch",
 ]

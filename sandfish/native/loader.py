@@ -17,7 +17,8 @@ import mujoco
 
 from sandfish.native.build import BuildError, build
 
-__all__ = ["NativeUnavailable", "PLUGIN_NAME", "load", "library", "available", "DISABLE_ENV"]
+__all__ = ["NativeUnavailable", "PLUGIN_NAME", "load", "library", "available", "DISABLE_ENV",
+           "load_for_mujoco"]
 
 PLUGIN_NAME = "sandfish.granular"
 # Set to 1 to skip the native path entirely (the Python reference is then used everywhere).
@@ -92,3 +93,13 @@ def load(warn: bool = True) -> ctypes.CDLL | None:
 def available() -> bool:
     """Whether the native plugin is loaded (or loads now) in this process; never warns."""
     return load(warn=False) is not None
+
+
+def load_for_mujoco() -> None:
+    """MuJoCo's ``mujoco.plugins`` entry point: register the plugin when ``import mujoco`` runs.
+
+    With it declared in the package metadata, any process that imports mujoco (its viewer, a
+    script loading an exported scene) has ``sandfish.granular`` registered. Silent where the
+    plugin is unavailable (the first sandfish use says why).
+    """
+    load(warn=False)
