@@ -7,7 +7,8 @@ the gait controller's joint targets evaluated at *that substep's* wave phase. dm
 ``control.Environment`` calls ``physics.step(n_sub_steps)`` once per control step, so nothing
 the task sets before the step is held across substeps except the agent's action.
 
-Controller state lives in ``data.userdata`` (slots below), so ``physics.copy()``, pickling and
+Controller state lives in ``data.userdata`` (slots below), so ``physics.copy()``, pickling (which
+rebuilds the model from its configuration and restores the state) and
 ``mj_getState(mjSTATE_INTEGRATION)`` carry it with the MuJoCo state.
 
 The stepper is chosen in one place, :func:`resolve_stepper` / :func:`make_stepper`: the native
