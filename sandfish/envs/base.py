@@ -182,7 +182,21 @@ def scene_and_assets(spec: BodySpec, depth: float, plugin: dict | None = None) -
     root = ET.fromstring(spec_scene_xml(spec, name))
     size = ET.Element("size", {"nuserdata": str(_N_USERDATA)})
     root.insert(1, size)
+    # a checker texture on the semi-transparent bed, so that the tracking view shows progress
+    asset = ET.Element("asset")
+    ET.SubElement(asset, "texture", {"name": "sand", "type": "2d", "builtin": "checker",
+                                     "rgb1": "0.86 0.76 0.55", "rgb2": "0.70 0.60 0.42",
+                                     "width": "64", "height": "64"})
+    tile = 0.25 * spec.length  # m per checker square pair
+    ET.SubElement(asset, "material", {"name": "sand", "texture": "sand", "texuniform": "true",
+                                      "texrepeat": f"{1.0 / tile:.6g} {1.0 / tile:.6g}",
+                                      "rgba": "1 1 1 0.3"})
+    root.insert(2, asset)
     world = root.find("worldbody")
+    for geom in world.iter("geom"):
+        if geom.get("name") == "bed":
+            geom.attrib.pop("rgba", None)
+            geom.set("material", "sand")
     height = depth + 1.6 * spec.length
     ET.SubElement(world, "camera", {"name": "track", "mode": "trackcom",
                                     "pos": f"0 0 {height:.6g}", "xyaxes": "1 0 0 0 1 0"})
