@@ -14,7 +14,8 @@ every method alike), at the default dt = 1e-4 s:
 ``realtime_factor``: simulated seconds per wall second of a gait-driven native run (controls
 computed, vectorised, as :func:`sandfish.swim.simulate` does). Throughput: independent
 sandfish rollouts on 1 and 2 threads (:func:`sandfish.native.rollout_batch`), and
-``mujoco.rollout`` of the exported scene (plain ``mj_step`` at its timestep).
+``mujoco.rollout`` of the exported scene (plain ``mj_step`` at its timestep). And the exported
+scene's trade-off: eta through plain ``mj_step`` at a few timesteps beside the implicit path's.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from sandfish import kinematics, models, native
+from sandfish import kinematics, models, native, swim
 from sandfish.bench import Row
 from sandfish.granular import GranularForce
 from sandfish.native.export import SCENE_TIMESTEP
@@ -142,6 +143,25 @@ def mujoco_rollout_throughput(threads: int, rollouts: int = 4, steps: int = 1000
     return rollouts * steps / (time.perf_counter() - t0)
 
 
+def scene_eta(dts=(2e-5, 1e-4, 2e-4)) -> list[Row]:
+    """eta of the tapered sandfish through plain mj_step (the exported scene's loop) at ``dts``.
+
+    Beside the implicit path's eta at dt = 1e-4 s (1 cycle after 1 of start-up, 2 Hz,
+    A/lambda = 0.22, glass-3mm-lp); the note gives the relative change.
+    """
+    from sandfish.native.explicit import explicit_swim
+
+    ref = swim.simulate(cycles=1, transient_cycles=1)
+    rows = [Row("native", "eta, implicit native step, dt = 1e-4 s", ref.eta, "",
+                "tapered sandfish, reference for the rows below")]
+    for dt in dts:
+        r = explicit_swim(cycles=1, transient_cycles=1, dt=dt)
+        rows.append(Row("native", f"eta, plain mj_step (scene loop), dt = {dt:g} s", r.eta, "",
+                        f"{100 * (r.eta / ref.eta - 1):+.2f} % vs implicit; "
+                        f"{r.steps / r.wall_time_s:.0f} steps/s"))
+    return rows
+
+
 def summary(quick: bool = True) -> dict:
     """The headline numbers of ``sandfish bench`` (planar tapered sandfish, dt = 1e-4 s)."""
     steps, repeats = (500, 5) if quick else (2000, 7)
@@ -183,4 +203,5 @@ def run(quick: bool = False) -> list[Row]:
         rows.append(Row("native", f"mujoco.rollout, exported sandfish scene, {threads} thread(s)",
                         mujoco_rollout_throughput(threads, steps=500 if quick else 2000),
                         "steps/s", f"plain mj_step, dt = {SCENE_TIMESTEP['sandfish']} s; {load}"))
+    rows.extend(scene_eta())
     return rows
