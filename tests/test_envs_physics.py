@@ -234,3 +234,16 @@ def test_medium_packing_selects_the_preset():
     assert env.physics.medium.name == "glass-3mm-cp" and env.physics.depth == 0.05
     assert env.physics.n_segments == 20 and env.physics.spec.shape == "uniform"
     assert env.action_spec().shape == (3,)
+
+
+def test_control_timestep_is_an_environment_argument():
+    env = envs.load("robot", "swim", environment_kwargs={"control_timestep": 0.01})
+    assert env.control_timestep() == pytest.approx(0.01)
+    env.reset()
+    start = env.physics.data.time
+    env.step(env.task.initial_gait)
+    assert env.physics.data.time - start == pytest.approx(0.01, abs=1e-12)  # 100 substeps
+    with pytest.raises(ValueError, match="control_timestep must lie in"):
+        envs.load("robot", "swim", environment_kwargs={"control_timestep": 1e-5})
+    with pytest.raises(ValueError, match="set control_timestep"):
+        envs.load("robot", "swim", environment_kwargs={"n_sub_steps": 10})
