@@ -86,7 +86,8 @@ _ARGS = """
         robot's top, section 4.2: 5.85 cm).
       n_segments: segments N (default 7), fixed total length 28 cm. shape: None ("box").
       target_speed: v*, m/s (default 0.5 bl/cycle at 1 Hz = 0.14 m/s).
-      initial_gait: gait at the start (beta_0, xi, f); default (0.899 rad, 1, 0.5 Hz).
+      initial_gait: gait mode: the gait (beta_0, xi, f) of the starting shape; default
+        (0.899 rad, 1, 0.5 Hz). Joints mode starts straight (joints uniform in +-0.05 rad).
       initial_phase: wave phase at the start, rad; default drawn from ``random``.
       cot_ref: swim_efficiently only: reference cost of transport (dimensionless).
       stepper: "auto" (native C step where it loads, default), "native" or "python".

@@ -101,7 +101,8 @@ _ARGS = """
         reference depth, 7.6 cm).
       n_segments: segments, default 50. shape: "tapered" (default) or "uniform".
       target_speed: v*, m/s (default 0.5 bl/cycle at 4 Hz = 0.24 m/s for the 12 cm body).
-      initial_gait: gait at the start (A/lambda, xi, f); default (0.22, 1, 2 Hz).
+      initial_gait: gait mode: the gait (A/lambda, xi, f) of the starting shape; default
+        (0.22, 1, 2 Hz). Joints mode starts straight (joints uniform in +-0.05 rad).
       initial_phase: wave phase at the start, rad; default drawn from ``random``.
       cot_ref: swim_efficiently only: reference cost of transport (dimensionless).
       stepper: "auto" (native C step where it loads, default), "native" or "python".
