@@ -222,7 +222,7 @@ def run_figure_sweeps(name: str, quick: bool, store, executor=None, progress=Tru
         computed += res.computed
         for params, err in res.failures:
             grid = {k: params[k] for k in config.grid}
-            missing[f"{config.name} {grid}"] = f"point failed: {err}"
+            missing[f"{config.name} {grid}"] = "point failed: " + " ".join(err.split())
     return data, missing, computed
 
 

@@ -23,6 +23,8 @@ from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 
+import numpy as np
+
 from sandfish.experiments.params import Param
 from sandfish.media import medium_names
 
@@ -147,7 +149,11 @@ def _run_inertia_free(p: dict, seed: int) -> dict:
     # the commanded wave: xi periods of A/lambda on the body's arc length
     commanded = planar.length / (p["xi"] * float(rft.arc_length_ratio(p["a_over_lambda"])))
     f = p["frequency"]
+    # the head segment's yaw: the shape frame's heading plus segment 0's angle in that frame
+    head = res.heading + np.array([inertia_free.planar_shape(planar, angles(t))[1][0]
+                                   for t in res.time])
     return {"eta": res.v_x / (f * wavelength), "v_x": res.v_x,
+            "head_yaw_amplitude_deg": float(np.degrees(0.5 * np.ptp(head))),
             "speed_per_cycle": res.speed_per_cycle, "wavelength": wavelength,
             "a_over_lambda_fitted": a_fit, "wavelength_commanded": commanded,
             "eta_commanded": res.v_x / (f * commanded),

@@ -63,32 +63,41 @@ def _summary(data, speedup) -> list[str]:
 
 def _timing(figures_dir: Path, quick: bool, wall: float, computed: int, points: int,
             workers) -> dict:
+    """Record this run; a run that computed every point (a fresh store) is also kept as the
+    grid's wall time."""
     path = figures_dir / TIMING_FILE
     timing = json.loads(path.read_text()) if path.is_file() else {}
-    timing["quick" if quick else "full"] = {
-        "wall_s": wall, "computed_points": computed, "points": points,
-        "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}",
-        "load": os.getloadavg()[0], "workers": workers}
+    mode = "quick" if quick else "full"
+    entry = {"grid": mode, "wall_s": wall, "computed_points": computed, "points": points,
+             "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+             "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}",
+             "load": os.getloadavg()[0], "workers": workers}
+    timing["last"] = entry
+    if computed == points:
+        timing[mode] = entry
     write_json_atomic(path, timing)
     return timing
 
 
+def _entry_text(t) -> str:
+    return (f"{t['wall_s']:.0f} s wall time for the figures' sweeps, {t['computed_points']} of "
+            f"{t['points']} distinct points computed, {t['date']}, {t['machine']}, "
+            f"{t.get('workers', '?')} worker(s), 1-minute load average "
+            f"{t.get('load', float('nan')):.1f} (2 cores shared with other jobs)")
+
+
 def _meta(quick, timing, missing) -> list[str]:
     lines = [f"Grid of this file: **{'quick' if quick else 'full'}** "
-             f"(`sandfish reproduce{' --quick' if quick else ''}`)."]
+             f"(`sandfish reproduce{' --quick' if quick else ''}`); this run: "
+             f"{_entry_text(timing['last'])}.", "",
+             "Wall time of each grid computed from an empty store:"]
     for mode in ("quick", "full"):
         t = timing.get(mode)
-        if t is None:
-            lines.append(f"- {mode} grid: not run yet on this machine.")
-        else:
-            lines.append(f"- {mode} grid: {t['wall_s']:.0f} s wall time for the figures' sweeps, "
-                         f"{t['computed_points']} of {t['points']} distinct points computed in "
-                         f"that run (the rest came from the store), {t['date']}, "
-                         f"{t['machine']}, {t.get('workers', '?')} worker(s), 1-minute load "
-                         f"average {t.get('load', float('nan')):.1f}.")
+        lines.append(f"- {mode} grid: " + (_entry_text(t) + "." if t else
+                                          "not run from an empty store on this machine yet."))
     if missing:
-        lines += ["", "Sweeps that could not run here (their targets read \"not yet measured\"):"]
+        lines += ["", "Sweeps or points that could not run here (their targets read \"not yet "
+                      "measured\" or use the points that did run):"]
         lines += [f"- `{k}`: {v}" for k, v in sorted(missing.items())]
     return lines
 
