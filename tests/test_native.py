@@ -45,7 +45,11 @@ def _random_state(model, data, rng, half_height):
         data.qpos[2] = rng.uniform(-1.5, 0.8) * half_height  # below or across the surface
         quat = rng.normal(size=4)
         data.qpos[3:7] = quat / np.linalg.norm(quat)
-    data.qvel[:] = rng.normal(0.0, 0.3, model.nv) * rng.choice([0.0, 1e-3, 1.0], model.nv)
+    # slow and fast dofs; no exact zeros (at a purely axial segment velocity the lateral
+    # direction, hence K, is round-off: the law has a kink there), except all at rest
+    data.qvel[:] = rng.normal(0.0, 0.3, model.nv) * rng.choice([1e-3, 1.0], model.nv)
+    if rng.random() < 0.2:
+        data.qvel[:] = 0.0
 
 
 def _rel(a, b):
@@ -61,7 +65,7 @@ def test_forces_and_stiffness_agree_with_python_at_random_states(body, shape, me
     mn, mp, gf = _pair(body, shape, medium, root, z_surface=0.0 if root == "free" else 0.05)
     dn, dp = mujoco.MjData(mn), mujoco.MjData(mp)
     rng = np.random.default_rng(7)
-    for _ in range(6):
+    for _ in range(10):
         _random_state(mn, dn, rng, half_h)
         dp.qpos[:], dp.qvel[:] = dn.qpos, dn.qvel
         mujoco.mj_forward(mn, dn)
@@ -69,7 +73,9 @@ def test_forces_and_stiffness_agree_with_python_at_random_states(body, shape, me
         q, k, f, t = native.granular_generalized(mn, dn)
         q_ref, k_ref = gf.generalized(dp)
         seg = gf.forces(dp, refresh=False)
-        assert np.max(np.abs(q_ref)) > 0
+        if not np.any(dn.qvel):
+            assert not np.any(q) and not np.any(q_ref)  # at rest: no force
+            continue
         assert _rel(q, q_ref) < 1e-10
         assert _rel(k, k_ref) < 1e-10
         assert _rel(f, seg.force) < 1e-10
