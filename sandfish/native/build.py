@@ -16,8 +16,6 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-import mujoco
-
 __all__ = ["BuildError", "SOURCE_DIR", "BUILD_DIR", "library_path", "build", "mujoco_dirs"]
 
 _ROOT = Path(__file__).resolve().parents[2]
@@ -33,6 +31,8 @@ class BuildError(RuntimeError):
 
 def mujoco_dirs() -> tuple[Path, Path, str]:
     """(include dir, lib dir, lib file name) of the installed mujoco wheel."""
+    import mujoco
+
     pkg = Path(mujoco.__file__).resolve().parent
     include = pkg / "include"
     libs = sorted(pkg.glob("libmujoco.so.*"))
@@ -53,6 +53,8 @@ def _sources() -> list[Path]:
 
 def library_path() -> Path:
     """Where the library for the current sources and mujoco version lives (built or not)."""
+    import mujoco
+
     h = hashlib.sha256()
     for f in _sources():
         h.update(f.name.encode())

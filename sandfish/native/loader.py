@@ -13,8 +13,6 @@ import os
 import threading
 import warnings
 
-import mujoco
-
 from sandfish.native.build import BuildError, build
 
 __all__ = ["NativeUnavailable", "PLUGIN_NAME", "load", "library", "available", "DISABLE_ENV",
@@ -24,7 +22,7 @@ PLUGIN_NAME = "sandfish.granular"
 # Set to 1 to skip the native path entirely (the Python reference is then used everywhere).
 DISABLE_ENV = "SANDFISH_NO_NATIVE"
 
-_lock = threading.Lock()
+_lock = threading.RLock()
 _state: dict = {}
 
 
@@ -49,6 +47,8 @@ def _bind(path) -> ctypes.CDLL:
 
 
 def _load() -> ctypes.CDLL:
+    import mujoco
+
     if os.environ.get(DISABLE_ENV, "") not in ("", "0"):
         raise NativeUnavailable(f"disabled by {DISABLE_ENV}")
     try:
@@ -67,6 +67,10 @@ def library() -> ctypes.CDLL:
     Raises:
       NativeUnavailable: it cannot be built or loaded here; the message says why.
     """
+    # mujoco is imported before the lock: its first import runs MuJoCo's plugin entry points,
+    # ours among them (load_for_mujoco), which come back here.
+    import mujoco  # noqa: F401
+
     with _lock:
         if "lib" not in _state and "error" not in _state:
             try:
