@@ -2,7 +2,7 @@
 
 The C sources live in ``plugins/granular/`` (README there: attributes, units, defaults, how to
 open an exported scene in MuJoCo's viewer). This package compiles them against the installed
-mujoco wheel (:mod:`~sandfish.native.build`, run by ``make install`` and, if the library is
+mujoco wheel (:mod:`~sandfish.native.builder`, run by ``make install`` and, if the library is
 missing or stale, on first use), registers the plugin (:mod:`~sandfish.native.loader`), writes
 MJCF that carries it (:mod:`~sandfish.native.scene`), steps it implicitly in C
 (:mod:`~sandfish.native.stepper`) and runs many rollouts on threads
@@ -10,7 +10,7 @@ MJCF that carries it (:mod:`~sandfish.native.scene`), steps it implicitly in C
 and returns None, and :func:`sandfish.swim.simulate` uses the Python path.
 """
 
-from sandfish.native.build import BuildError, build, library_path
+from sandfish.native.builder import BuildError, build, library_path
 from sandfish.native.loader import (
     DISABLE_ENV,
     PLUGIN_NAME,

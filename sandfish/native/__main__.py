@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sandfish.native.build import BuildError, build
+from sandfish.native.builder import BuildError, build
 from sandfish.native.loader import library
 
 

@@ -1,6 +1,6 @@
 """Load the native plugin once per process: MuJoCo's plugin registry and the ctypes entry points.
 
-:func:`load` builds the library if needed (:mod:`sandfish.native.build`), registers the
+:func:`load` builds the library if needed (:mod:`sandfish.native.builder`), registers the
 ``sandfish.granular`` plugin with ``mujoco.mj_loadPluginLibrary`` and binds the exported C
 functions. Where it cannot (no gcc, a compile error), :func:`load` warns once and returns None,
 and callers use the Python path; :func:`library` raises :class:`NativeUnavailable` instead.
@@ -13,7 +13,7 @@ import os
 import threading
 import warnings
 
-from sandfish.native.build import BuildError, build
+from sandfish.native.builder import BuildError, build
 
 __all__ = ["NativeUnavailable", "PLUGIN_NAME", "load", "library", "available", "DISABLE_ENV",
            "load_for_mujoco"]
