@@ -92,6 +92,8 @@ def _case(body, shape, root, medium, steps, repeats) -> dict:
         "explicit": (loop(lambda: mujoco.mj_step(plug_m, exp_d)), exp_d),
     }
     states = {k: (d.qpos.copy(), d.qvel.copy()) for k, (_, d) in methods.items()}
+    # blocks of >= ~20 ms of bare stepping, so a 3 us robot step is not timed in 3 ms blocks
+    steps = max(steps, int(0.02 / _block(methods["bare"][0], bare_d, states["bare"], 200)))
     best = dict.fromkeys(methods, float("inf"))
     for _ in range(repeats):
         for name, (run, data) in methods.items():
