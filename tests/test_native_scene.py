@@ -1,28 +1,39 @@
-"""Exported scenes with the plugin: reproducible, reload from their XML alone, stable in mj_step."""
+"""Exported scenes with the plugin: carry the medium, reload from their XML alone, stable."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 
 from sandfish import models, native, swim
+from sandfish.media import get_medium
 from sandfish.native.explicit import explicit_swim
-from sandfish.native.export import SCENE_TIMESTEP, SCENES, export_granular_scenes
+from sandfish.native.export import (
+    SCENE_TIMESTEP,
+    SCENES,
+    export_granular_scenes,
+    scene_granular_files,
+)
 from sandfish.stepper import check_warnings
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.parametrize("body,shape,medium,name", SCENES)
-def test_committed_scenes_are_what_the_exporter_writes(body, shape, medium, name, tmp_path):
-    export_granular_scenes(tmp_path)
-    assert (ROOT / "models" / body / name).read_text() == (tmp_path / body / name).read_text()
+def test_every_scene_compiles_from_its_folder_with_the_medium_and_timestep(body, shape, medium,
+                                                                           name, tmp_path):
+    export_granular_scenes(tmp_path, with_models=True)
+    native.library()  # registers the plugin (MuJoCo's entry point does it where declared)
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / body / name))
+    assert m.opt.timestep == SCENE_TIMESTEP[body]
+    assert m.nplugin == 1 and native.library().sandfish_granular_instance(m._address) == 0
+    text = scene_granular_files()[f"{body}/{name}"]
+    assert f'key="side_cs" value="{get_medium(medium).side.c_s!r}"' in text
+    spec = models.body_spec(body, shape=shape)
+    assert f'key="z_surface" value="{spec.burial_depth!r}"' in text
 
 
 def _steps(model, data, n):
@@ -69,8 +80,9 @@ def test_exported_scene_reloads_from_its_xml_alone_and_reproduces_the_trajectory
     assert np.array_equal(a.qpos, b.qpos)
 
 
-def test_exported_sandfish_scene_is_stable_in_mj_step_at_rest_and_after_a_jump():
-    m = mujoco.MjModel.from_xml_path(str(ROOT / "models/sandfish/scene_granular_tapered.xml"))
+def test_exported_sandfish_scene_is_stable_in_mj_step_at_rest_and_after_a_jump(tmp_path):
+    export_granular_scenes(tmp_path, with_models=True)
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "sandfish/scene_granular_tapered.xml"))
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
     for k in range(int(round(0.04 / m.opt.timestep))):

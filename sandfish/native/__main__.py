@@ -15,7 +15,7 @@ def main(argv=None) -> int:
                                      description="build and load the native granular plugin")
     parser.add_argument("--force", action="store_true", help="rebuild even if up to date")
     parser.add_argument("--scenes", metavar="DIR", default=None,
-                        help="write models/<body>/scene_granular*.xml under DIR")
+                        help="write <body>/scene_granular*.xml under DIR (e.g. models)")
     args = parser.parse_args(argv)
     try:
         path = build(force=args.force)

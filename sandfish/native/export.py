@@ -1,4 +1,4 @@
-"""Exported scenes that carry the granular force: ``models/<body>/scene_granular*.xml``.
+"""Exported scenes that carry the granular force: ``<body>/scene_granular*.xml``.
 
 Each includes the body's model file (written by ``sandfish export``), adds the
 ``sandfish.granular`` plugin with the medium's constants and the bed surface of the scene, and
@@ -18,7 +18,7 @@ from sandfish.media import get_medium
 from sandfish.native.scene import add_plugin, plugin_attributes
 
 __all__ = ["SCENE_TIMESTEP", "SCENE_V_EPS", "SCENES", "scene_granular_xml",
-           "export_granular_scenes"]
+           "scene_granular_files", "export_granular_scenes"]
 
 # Timestep (s) of the exported scenes for plain mj_step (granular force explicit), measured
 # (sandfish bench, topic native): the swimming sandfish's eta is 0.23 % below the implicit
@@ -55,13 +55,20 @@ def scene_granular_xml(body: str = "sandfish", shape: str | None = None,
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
+def scene_granular_files() -> dict[str, str]:
+    """Relative path (``<body>/<name>``) -> text of every scene of :data:`SCENES`."""
+    return {f"{body}/{name}": scene_granular_xml(body, shape, medium)
+            for body, shape, medium, name in SCENES}
+
+
 def export_granular_scenes(out: str | Path = "models", with_models: bool = False) -> list[Path]:
     """Write every scene of :data:`SCENES` under ``out/<body>/``; return the paths.
 
     ``with_models`` also writes the included model files (for a folder without them).
     """
     paths = []
-    for body, shape, medium, name in SCENES:
+    texts = scene_granular_files()
+    for body, shape, _, name in SCENES:
         folder = Path(out) / body
         folder.mkdir(parents=True, exist_ok=True)
         if with_models:
@@ -70,6 +77,6 @@ def export_granular_scenes(out: str | Path = "models", with_models: bool = False
             model_path.write_text(models.model_xml(body, shape=shape))
             paths.append(model_path)
         path = folder / name
-        path.write_text(scene_granular_xml(body, shape, medium))
+        path.write_text(texts[f"{body}/{name}"])
         paths.append(path)
     return paths
