@@ -15,7 +15,7 @@ def main(argv=None) -> int:
                                      description="build and load the native granular plugin")
     parser.add_argument("--force", action="store_true", help="rebuild even if up to date")
     parser.add_argument("--scenes", metavar="DIR", default=None,
-                        help="write <body>/scene_granular*.xml under DIR (e.g. models)")
+                        help="write <body>/scene_granular*.xml and the model files they include under DIR")
     args = parser.parse_args(argv)
     try:
         path = build(force=args.force)
@@ -28,7 +28,7 @@ def main(argv=None) -> int:
     if args.scenes:
         from sandfish.native.export import export_granular_scenes
 
-        for p in export_granular_scenes(args.scenes):
+        for p in export_granular_scenes(args.scenes, with_models=True):
             print(p)
     return 0
 
