@@ -15,7 +15,8 @@ def main(argv=None) -> int:
                                      description="build and load the native granular plugin")
     parser.add_argument("--force", action="store_true", help="rebuild even if up to date")
     parser.add_argument("--scenes", metavar="DIR", default=None,
-                        help="write <body>/scene_granular*.xml and the model files they include under DIR")
+                        help="write <body>/scene_granular*.xml (and the model files they "
+                        "include) under DIR")
     args = parser.parse_args(argv)
     try:
         path = build(force=args.force)

@@ -76,6 +76,10 @@ class NativeImplicitStepper:
       dt: timestep, s, in (0, 1e-2] (default :data:`sandfish.stepper.DEFAULT_DT`);
         ``model.opt.timestep`` is not used.
       solver: "tree" (O(nv), default) or "dense" (see :data:`SOLVERS`).
+    After a step, ``data.qpos``/``qvel``/``time`` hold the new state and ``qacc`` = dv / dt;
+    positions, velocities and forces describe the step's start; sensors, energy, camera poses
+    and (tree solver) ``qM`` are not computed: call :meth:`refresh` to read them.
+
     Raises:
       ValueError: no plugin instance, unsupported actuators, a bad dt or solver.
       NativeUnavailable: the native library cannot be built or loaded.
