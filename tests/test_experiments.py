@@ -58,7 +58,12 @@ def test_process_pool_and_dask_cluster_give_identical_rows(tmp_path):
     serial_if = _run(IF_SWEEP, tmp_path / "s", SerialExecutor())
     with open_executor("process", workers=2) as pool:
         pool_if = _run(IF_SWEEP, tmp_path / "p", pool)
-    with open_executor("dask", workers=2) as ex:
+    from dask.distributed import LocalCluster
+
+    # a cluster started elsewhere, reached by its address (sandfish sweep --scheduler ADDRESS)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, \
+            open_executor("dask", scheduler=cluster.scheduler_address) as ex:
         dask_rft = _run(RFT_SWEEP, tmp_path / "d", ex)
         dask_if = _run(IF_SWEEP, tmp_path / "d", ex)
     assert dask_rft.computed == 6 and dask_if.computed == 2

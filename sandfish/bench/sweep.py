@@ -34,9 +34,19 @@ def _warm_up() -> float:
     return time.perf_counter()
 
 
-def speedup(points: int = 8, workers=(1, 2)) -> dict[int, float]:
+def _control(n: int) -> int:
+    """Pure-Python work (no numpy, no I/O): what the machine's cores give two processes now."""
+    total = 0
+    for i in range(n):
+        total += i * i
+    return total
+
+
+def speedup(points: int = 8, workers=(1, 2)) -> dict:
     """Wall time (s) of a ``points``-point inertia-free sweep for each worker count, with the
-    workers already started; ``-n`` keys hold each pool's start-up time."""
+    workers already started; ``-n`` keys hold each pool's start-up time, ``("control", n)``
+    the time of 4 equal pure-Python tasks on the same pool (the parallelism the machine gives
+    at that moment, whatever the code)."""
     config = config_from_dict(_sweep(points))
     out = {}
     for n in workers:
@@ -45,6 +55,9 @@ def speedup(points: int = 8, workers=(1, 2)) -> dict[int, float]:
             for fut in [ex.submit(_warm_up) for _ in range(n)]:
                 fut.result()
             out[-n] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            list(ex.map(_control, [2_000_000] * 4))
+            out[("control", n)] = time.perf_counter() - t0
             t0 = time.perf_counter()
             res = run_sweep(config, store, executor=ex, progress=False)
             out[n] = time.perf_counter() - t0
@@ -60,4 +73,7 @@ def run(quick: bool = False) -> list[Row]:
                 f"process pool, warm; start-up {times[-n]:.1f} s") for n in (1, 2)]
     rows.append(Row("sweep", "speed-up 1 -> 2 workers", times[1] / times[2], "x",
                     "2 cores shared with other jobs: noisy"))
+    rows.append(Row("sweep", "control: pure-Python tasks, 1 -> 2 workers",
+                    times[("control", 1)] / times[("control", 2)], "x",
+                    "the parallelism the machine gave at that moment"))
     return rows

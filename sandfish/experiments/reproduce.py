@@ -54,10 +54,11 @@ def _summary(data, speedup) -> list[str]:
         out.append(f"- Sweep speed-up from 1 to 2 local workers: {t1 / t2:.2f} x "
                    f"({t1:.1f} s -> {t2:.1f} s for the same inertia-free sweep, fresh stores, "
                    f"workers already started; starting them took {speedup[-1]:.1f} s and "
-                   f"{speedup[-2]:.1f} s. The 1-minute load average was {speedup['load']:.1f} "
-                   "on this machine's 2 cores, shared with other jobs: with the cores busy, a "
-                   "second worker cannot run in parallel and the ratio measures the load, not "
-                   "the code).")
+                   f"{speedup[-2]:.1f} s). Control on the same pools, 4 equal pure-Python "
+                   f"tasks: {speedup[('control', 1)] / speedup[('control', 2)]:.2f} x. The "
+                   f"1-minute load average was {speedup['load']:.1f} on this machine's 2 cores, "
+                   "shared with other jobs: when the control does not speed up either, the "
+                   "cores were busy and the ratio measures the load, not the sweep.")
     return out
 
 
