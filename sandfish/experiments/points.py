@@ -218,7 +218,9 @@ KINDS: dict[str, Kind] = {
     "simulate": Kind("simulate", _SIMULATE_PARAMS, _run_simulate, _resolve_body_defaults,
                      seeded=True, module="sandfish.swim", precheck=_simulate_kwargs,
                      sources=("sandfish.swim", "sandfish.models", "sandfish.granular",
-                              "sandfish.stepper", "sandfish.kinematics", "sandfish.media"),
+                              "sandfish.stepper", "sandfish.kinematics", "sandfish.media",
+                              "sandfish.native", "path:plugins/granular",
+                              "sandfish.experiments.points"),
                      doc="sandfish.swim.simulate: the MuJoCo swimmer"),
 }
 
@@ -242,7 +244,17 @@ def kind_available(name: str) -> bool:
     return True
 
 
+_REPO = Path(__file__).resolve().parents[2]
+_SOURCE_SUFFIXES = (".py", ".c", ".cc", ".cpp", ".h", ".hpp", ".xml", "CMakeLists.txt")
+
+
 def _source_files(module: str) -> list[Path]:
+    if module.startswith("path:"):  # a folder of the checkout (e.g. native plugin sources)
+        root = _REPO / module[5:]
+        if not root.is_dir():
+            return []
+        return sorted(p for p in root.rglob("*") if p.is_file() and p.name.endswith(
+            _SOURCE_SUFFIXES))
     spec = importlib.util.find_spec(module)
     if spec is None or spec.origin is None:
         return []
