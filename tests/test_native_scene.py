@@ -98,3 +98,19 @@ def test_swimming_eta_through_mj_step_at_the_scene_timestep_is_within_1_percent(
     viewer = explicit_swim(cycles=0.5, transient_cycles=0.5, dt=SCENE_TIMESTEP["sandfish"])
     assert viewer.eta == pytest.approx(ref.eta, rel=0.01)
     assert viewer.steps == 5 * ref.steps
+
+
+def test_viewer_draws_one_force_arrow_per_moving_segment_with_the_force_flag():
+    m = native.granular_model("sandfish", shape="tapered")
+    d = mujoco.MjData(m)
+    d.qvel[:] = 0.05
+    mujoco.mj_forward(m, d)
+    scn, opt, cam = mujoco.MjvScene(m, maxgeom=500), mujoco.MjvOption(), mujoco.MjvCamera()
+    counts = []
+    for flag in (0, 1):
+        opt.flags[mujoco.mjtVisFlag.mjVIS_CONTACTFORCE] = flag
+        mujoco.mjv_updateScene(m, d, opt, None, cam, mujoco.mjtCatBit.mjCAT_ALL, scn)
+        counts.append(scn.ngeom)
+    assert counts[1] - counts[0] == models.body_spec("sandfish", shape="tapered").n_segments
+    arrows = [scn.geoms[i] for i in range(counts[0], counts[1])]
+    assert all(g.type == mujoco.mjtGeom.mjGEOM_ARROW for g in arrows)

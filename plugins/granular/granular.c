@@ -1,5 +1,5 @@
 // sandfish.granular engine plugin: Create (attributes, geometry), Compute (passive force),
-// RegisterPlugin. The law is granular_law.h; the force contract is docs/architecture.md.
+// Visualize (force arrows), RegisterPlugin. The law is granular_law.h; the force contract is docs/architecture.md.
 //
 // Per segment geom segment_i (a box, head first): the side law at the geom centre, the cap law
 // on each leading exposed face at the face centre, both times the depth factor (mean of
@@ -335,6 +335,40 @@ static void sf_compute(const mjModel* m, mjData* d, int instance, int capability
   for (int i = 0; i < m->nv; i++) d->qfrc_passive[i] += g->qfrc[i];
 }
 
+// With the viewer's "contact force" flag on: one arrow per segment, from above its geom centre
+// (its top face) along the granular force of the latest evaluation, lengths relative to the
+// largest (0.15 x the model's extent).
+static void sf_visualize(const mjModel* m, mjData* d, const mjvOption* opt, mjvScene* scn,
+                         int instance) {
+  if (!opt->flags[mjVIS_CONTACTFORCE]) return;
+  const sfGranular* g = (const sfGranular*)d->plugin_data[instance];
+  double fmax = 0.0;
+  for (int i = 0; i < g->n; i++) {
+    const double* f = g->seg_force + 3 * i;
+    double n = sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+    if (n > fmax) fmax = n;
+  }
+  if (!(fmax > 0.0)) return;
+  double scale = 0.15 * m->stat.extent / fmax, width = m->vis.scale.forcewidth * m->stat.meansize;
+  const float rgba[4] = {0.9f, 0.3f, 0.1f, 1.0f};
+  for (int i = 0; i < g->n && scn->ngeom < scn->maxgeom; i++) {
+    const double *p = d->geom_xpos + 3 * g->geom[i], *xm = d->geom_xmat + 9 * g->geom[i];
+    const double* f = g->seg_force + 3 * i;
+    double hz = 1.05 * g->half[3 * i + 2], c[3];  // from the top face, visible above the box
+    for (int k = 0; k < 3; k++) c[k] = p[k] + hz * xm[3 * k + 2];
+    double to[3] = {c[0] + scale * f[0], c[1] + scale * f[1], c[2] + scale * f[2]};
+    if (f[0] == 0.0 && f[1] == 0.0 && f[2] == 0.0) continue;
+    mjvGeom* geom = scn->geoms + scn->ngeom;
+    mjv_initGeom(geom, mjGEOM_ARROW, NULL, NULL, NULL, rgba);
+    mjv_connector(geom, mjGEOM_ARROW, width, c, to);
+    geom->category = mjCAT_DECOR;
+    geom->objtype = mjOBJ_UNKNOWN;
+    geom->objid = -1;
+    geom->segid = -1;
+    scn->ngeom++;
+  }
+}
+
 sfGranular* sf_data(const mjModel* m, const mjData* d, int instance) {
   return (sfGranular*)d->plugin_data[instance];
 }
@@ -373,5 +407,6 @@ mjPLUGIN_LIB_INIT(sandfish_granular) {
   plugin.copy = sf_copy;
   plugin.reset = sf_reset;
   plugin.compute = sf_compute;
+  plugin.visualize = sf_visualize;
   mjp_registerPlugin(&plugin);
 }
