@@ -106,11 +106,10 @@ def test_viewer_draws_one_force_arrow_per_moving_segment_with_the_force_flag():
     d.qvel[:] = 0.05
     mujoco.mj_forward(m, d)
     scn, opt, cam = mujoco.MjvScene(m, maxgeom=500), mujoco.MjvOption(), mujoco.MjvCamera()
-    counts = []
+    arrows = []
     for flag in (0, 1):
         opt.flags[mujoco.mjtVisFlag.mjVIS_CONTACTFORCE] = flag
         mujoco.mjv_updateScene(m, d, opt, None, cam, mujoco.mjtCatBit.mjCAT_ALL, scn)
-        counts.append(scn.ngeom)
-    assert counts[1] - counts[0] == models.body_spec("sandfish", shape="tapered").n_segments
-    arrows = [scn.geoms[i] for i in range(counts[0], counts[1])]
-    assert all(g.type == mujoco.mjtGeom.mjGEOM_ARROW for g in arrows)
+        arrows.append(sum(scn.geoms[i].type == mujoco.mjtGeom.mjGEOM_ARROW
+                          for i in range(scn.ngeom)))
+    assert arrows == [0, models.body_spec("sandfish", shape="tapered").n_segments]
