@@ -118,10 +118,6 @@ def _resolve_body_defaults(p: dict) -> dict:
     return p
 
 
-def _resolve_inertia_free(p: dict) -> dict:
-    return _resolve_body_defaults(p)
-
-
 # inertia_free.swim starts its zero-force solve from a forward speed of half the wave speed it is
 # given; where that start does not converge (strong yaw at small xi) the swim is repeated with
 # the start scaled down. The wavelength only enters the start and eta, which is recomputed here.
@@ -210,7 +206,7 @@ KINDS: dict[str, Kind] = {
     "rft": Kind("rft", _RFT_PARAMS, _run_rft, sources=("sandfish.rft", "sandfish.media"),
                 doc="sandfish.rft.solve (eq. 3.5)"),
     "inertia_free": Kind("inertia_free", _INERTIA_FREE_PARAMS, _run_inertia_free,
-                         _resolve_inertia_free,
+                         _resolve_body_defaults,
                          sources=("sandfish.inertia_free", "sandfish.kinematics", "sandfish.media",
                                   "sandfish.rft", "sandfish.models", "sandfish.experiments.bodies",
                                   "sandfish.experiments.points"),
