@@ -13,6 +13,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --upgrade pip
 	$(BIN)/pip install -e '.[test]'
+	$(BIN)/python -m sandfish.native
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -23,6 +24,9 @@ test: $(STAMP) system-deps
 
 bench: $(STAMP)
 	$(BIN)/python -m sandfish.bench --out BENCHMARKS.md
+
+reproduce: $(STAMP)
+	$(BIN)/sandfish reproduce
 
 lint: $(STAMP)
 	$(BIN)/ruff check sandfish tests examples

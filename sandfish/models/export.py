@@ -20,20 +20,27 @@ __all__ = ["export_files", "export_models"]
 
 def export_files() -> dict[str, str]:
     """Relative path -> text of every exported file (nothing is written)."""
+    from sandfish.native.export import scene_granular_files  # scenes carrying the plugin
+
     files: dict[str, str] = {}
+    granular = scene_granular_files()
     uniform = body_spec("sandfish", shape="uniform")
     tapered = body_spec("sandfish", shape="tapered")
     for spec, scene in ((uniform, "scene.xml"), (tapered, "scene_tapered.xml")):
         name = model_filename(spec)
         files[f"sandfish/{name}"] = spec_model_xml(spec)
         files[f"sandfish/{scene}"] = spec_scene_xml(spec, name)
+    files.update({k: v for k, v in granular.items() if k.startswith("sandfish/")})
     listed = sorted(Path(p).name for p in files)
     files["sandfish/README.md"] = sandfish_readme(uniform, tapered, listed)
     robot = body_spec("robot")
     name = model_filename(robot)
     files[f"robot/{name}"] = spec_model_xml(robot)
     files["robot/scene.xml"] = spec_scene_xml(robot, name)
-    files["robot/README.md"] = robot_readme(robot, sorted([name, "scene.xml"]))
+    robot_granular = {k: v for k, v in granular.items() if k.startswith("robot/")}
+    files.update(robot_granular)
+    files["robot/README.md"] = robot_readme(
+        robot, sorted([name, "scene.xml", *(Path(k).name for k in robot_granular)]))
     return files
 
 
