@@ -8,6 +8,7 @@ LIGGGHTS 1 rank, ours 2 threads, LIGGGHTS 2 ranks, repeated) and reported as rat
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -22,10 +23,20 @@ from sandfish.dem.liggghts import loop_time, run_liggghts, write_deck
 DT = 1e-5  # s, the issue's benchmark step
 
 
+CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "sandfish"
+
+
 def _bed(quick: bool) -> DemSystem:
-    bed = pour_bed("glass-3mm", (0.12, 0.12), 0.0395 if not quick else 0.02, "lp", seed=0,
-                   max_settle_time=0.3)
-    s = bed.system
+    """The settled benchmark bed, poured once and cached (pouring costs ~3e8 particle-steps)."""
+    height = 0.02 if quick else 0.0395
+    path = CACHE / f"bench-bed-glass-3mm-{height:g}.npz"
+    if path.exists():
+        s, _ = DemSystem.load(path)
+    else:
+        numba.set_num_threads(1)
+        s = pour_bed("glass-3mm", (0.12, 0.12), height, "lp", seed=0,
+                     max_settle_time=0.3).system
+        s.save(path)
     s.dt = DT
     return s
 
@@ -46,7 +57,7 @@ def _liggghts(system: DemSystem, steps: int, ranks: int, folder: Path) -> float:
 
 def run(quick: bool) -> list[Row]:
     system = _bed(quick)
-    steps = 200 if quick else 1000
+    steps = 100 if quick else 400
     max_threads = min(2, numba.config.NUMBA_NUM_THREADS)
     rates: dict[str, list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:

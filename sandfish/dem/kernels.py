@@ -17,7 +17,10 @@ friction force is proportional to the slip. There is no tangential spring (no co
 this is LIGGGHTS's ``model hertz/stiffness tangential no_history`` with ``tangential_damping on``.
 
 Neighbour lists are full (each pair is stored twice, once per particle) so that every particle
-sums its own forces in a fixed order: results do not depend on the number of threads.
+sums its own forces in a fixed order: results do not depend on the number of threads, bit for
+bit. (A serial half-list kernel that scatters each pair's force to both grains was tried: with
+half the pair evaluations it ran 1.6x slower here, the scattered writes defeating the
+register accumulation, so it was dropped.)
 """
 
 from __future__ import annotations
@@ -77,8 +80,9 @@ def _sort_into_cells(pos, lo, hi, cell_size):
 
 
 @nb.njit(cache=True, parallel=True)
-def build_neighbor_list(pos, rad, lo, hi, skin):
-    """Full Verlet list: j is a neighbour of i if |x_i - x_j| < r_i + r_j + skin.
+def build_neighbor_list(pos, rad, lo, hi, skin, half=False):
+    """Verlet list: j is a neighbour of i if |x_i - x_j| < r_i + r_j + skin (and, for a
+    ``half`` list, j > i).
 
     Returns (start, index): the neighbours of i are index[start[i]:start[i+1]], in the order of
     the cell sort (deterministic). Memory is linear in the number of particles.
@@ -119,7 +123,7 @@ def build_neighbor_list(pos, rad, lo, hi, skin):
                         cc = (z * dims[1] + y) * dims[0] + x
                         for q in range(cstart[cc], cstart[cc + 1]):
                             j = order[q]
-                            if j == i:
+                            if j == i or (half and j < i):
                                 continue
                             ddx = pos[i, 0] - pos[j, 0]
                             ddy = pos[i, 1] - pos[j, 1]
@@ -144,114 +148,139 @@ def _friction(mu, fn, gt, sd, vtx, vty, vtz):
     return -ft / vt
 
 
+@nb.njit(cache=True, inline="always")
+def _pair_force(pos, vel, omg, rad, i, j, k, gn, gt, mu):
+    """Contact force on grain i from grain j: (touching, F_x, F_y, F_z, c_x, c_y, c_z).
+
+    ``c = n x F_t`` (n from j to i); the torques are -r_i c on i and -r_j c on j.
+    """
+    dx = pos[i, 0] - pos[j, 0]
+    dy = pos[i, 1] - pos[j, 1]
+    dz = pos[i, 2] - pos[j, 2]
+    ri = rad[i]
+    rj = rad[j]
+    rs = ri + rj
+    d2 = dx * dx + dy * dy + dz * dz
+    if d2 >= rs * rs:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    dist = math.sqrt(d2)
+    nx = dx / dist
+    ny = dy / dist
+    nz = dz / dist
+    delta = rs - dist
+    sd = math.sqrt(delta)
+    # relative velocity of i's contact point with respect to j's
+    wx = ri * omg[i, 0] + rj * omg[j, 0]
+    wy = ri * omg[i, 1] + rj * omg[j, 1]
+    wz = ri * omg[i, 2] + rj * omg[j, 2]
+    vrx = vel[i, 0] - vel[j, 0] - (wy * nz - wz * ny)
+    vry = vel[i, 1] - vel[j, 1] - (wz * nx - wx * nz)
+    vrz = vel[i, 2] - vel[j, 2] - (wx * ny - wy * nx)
+    vn = vrx * nx + vry * ny + vrz * nz
+    fn = k * delta * sd - gn * vn * sd
+    if fn <= 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    vtx = vrx - vn * nx
+    vty = vry - vn * ny
+    vtz = vrz - vn * nz
+    s = _friction(mu, fn, gt, sd, vtx, vty, vtz)
+    ftx = s * vtx
+    fty = s * vty
+    ftz = s * vtz
+    return (True, fn * nx + ftx, fn * ny + fty, fn * nz + ftz, ny * ftz - nz * fty,
+            nz * ftx - nx * ftz, nx * fty - ny * ftx)
+
+
+@nb.njit(cache=True, inline="always")
+def _wall_force(pos, vel, omg, rad, i, w, box_lo, box_hi, k, gn, gt, mu):
+    """Contact force on grain i from box face w (x-, x+, y-, y+, z-, z+), as _pair_force."""
+    ri = rad[i]
+    a = w // 2
+    if w % 2 == 0:
+        gap = pos[i, a] - box_lo[a]
+        sgn = 1.0
+    else:
+        gap = box_hi[a] - pos[i, a]
+        sgn = -1.0
+    delta = ri - gap
+    if delta <= 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    nx = sgn if a == 0 else 0.0
+    ny = sgn if a == 1 else 0.0
+    nz = sgn if a == 2 else 0.0
+    sd = math.sqrt(delta)
+    wx = ri * omg[i, 0]
+    wy = ri * omg[i, 1]
+    wz = ri * omg[i, 2]
+    vrx = vel[i, 0] - (wy * nz - wz * ny)
+    vry = vel[i, 1] - (wz * nx - wx * nz)
+    vrz = vel[i, 2] - (wx * ny - wy * nx)
+    vn = vrx * nx + vry * ny + vrz * nz
+    fn = k * delta * sd - gn * vn * sd
+    if fn <= 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    vtx = vrx - vn * nx
+    vty = vry - vn * ny
+    vtz = vrz - vn * nz
+    s = _friction(mu, fn, gt, sd, vtx, vty, vtz)
+    ftx = s * vtx
+    fty = s * vty
+    ftz = s * vtz
+    return (True, fn * nx + ftx, fn * ny + fty, fn * nz + ftz, ny * ftz - nz * fty,
+            nz * ftx - nx * ftz, nx * fty - ny * ftx)
+
+
+@nb.njit(cache=True, inline="always")
+def _add_walls(pos, vel, omg, rad, i, k, gn, gt, mu_wall, box_lo, box_hi, walls, frc, trq):
+    ri = rad[i]
+    for w in range(6):
+        if walls[w]:
+            hit, fx, fy, fz, cx, cy, cz = _wall_force(pos, vel, omg, rad, i, w, box_lo, box_hi,
+                                                      k, gn, gt, mu_wall)
+            if hit:
+                frc[i, 0] += fx
+                frc[i, 1] += fy
+                frc[i, 2] += fz
+                trq[i, 0] -= ri * cx
+                trq[i, 1] -= ri * cy
+                trq[i, 2] -= ri * cz
+
+
 @nb.njit(cache=True, parallel=True)
 def particle_forces(pos, vel, omg, rad, nstart, nidx, k, gn, gt, mu_pp, mu_wall, box_lo,
                     box_hi, walls, frc, trq):
     """Contact forces (N) and torques (N m) on every particle from grains and box walls.
 
-    ``walls``: six flags (x-, x+, y-, y+, z-, z+); a set flag makes that face of the box a rigid
-    wall. Overwrites ``frc`` and ``trq``.
+    Full neighbour list, parallel over particles (each sums its own contacts: the result does
+    not depend on the thread count). ``walls``: six flags (x-, x+, y-, y+, z-, z+); a set flag
+    makes that face of the box a rigid wall. Overwrites ``frc`` and ``trq``.
     """
     n = pos.shape[0]
     for i in nb.prange(n):
         fx = 0.0
         fy = 0.0
         fz = 0.0
-        tx = 0.0
-        ty = 0.0
-        tz = 0.0
-        xi = pos[i, 0]
-        yi = pos[i, 1]
-        zi = pos[i, 2]
-        ri = rad[i]
+        cx = 0.0
+        cy = 0.0
+        cz = 0.0
         for q in range(nstart[i], nstart[i + 1]):
-            j = nidx[q]
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
-            dz = zi - pos[j, 2]
-            rs = ri + rad[j]
-            d2 = dx * dx + dy * dy + dz * dz
-            if d2 >= rs * rs:
-                continue
-            dist = math.sqrt(d2)
-            nx = dx / dist
-            ny = dy / dist
-            nz = dz / dist
-            delta = rs - dist
-            sd = math.sqrt(delta)
-            rj = rad[j]
-            # relative velocity of i's contact point with respect to j's
-            wx = ri * omg[i, 0] + rj * omg[j, 0]
-            wy = ri * omg[i, 1] + rj * omg[j, 1]
-            wz = ri * omg[i, 2] + rj * omg[j, 2]
-            vrx = vel[i, 0] - vel[j, 0] - (wy * nz - wz * ny)
-            vry = vel[i, 1] - vel[j, 1] - (wz * nx - wx * nz)
-            vrz = vel[i, 2] - vel[j, 2] - (wx * ny - wy * nx)
-            vn = vrx * nx + vry * ny + vrz * nz
-            fn = k * delta * sd - gn * vn * sd
-            if fn <= 0.0:
-                continue
-            vtx = vrx - vn * nx
-            vty = vry - vn * ny
-            vtz = vrz - vn * nz
-            s = _friction(mu_pp, fn, gt, sd, vtx, vty, vtz)
-            ftx = s * vtx
-            fty = s * vty
-            ftz = s * vtz
-            fx += fn * nx + ftx
-            fy += fn * ny + fty
-            fz += fn * nz + ftz
-            # torque of the tangential force applied at -ri n from i's centre
-            tx += -ri * (ny * ftz - nz * fty)
-            ty += -ri * (nz * ftx - nx * ftz)
-            tz += -ri * (nx * fty - ny * ftx)
-        # rigid box walls
-        for w in range(6):
-            if not walls[w]:
-                continue
-            a = w // 2
-            if w % 2 == 0:
-                gap = pos[i, a] - box_lo[a]
-                sgn = 1.0
-            else:
-                gap = box_hi[a] - pos[i, a]
-                sgn = -1.0
-            delta = ri - gap
-            if delta <= 0.0:
-                continue
-            nx = sgn if a == 0 else 0.0
-            ny = sgn if a == 1 else 0.0
-            nz = sgn if a == 2 else 0.0
-            sd = math.sqrt(delta)
-            wx = ri * omg[i, 0]
-            wy = ri * omg[i, 1]
-            wz = ri * omg[i, 2]
-            vrx = vel[i, 0] - (wy * nz - wz * ny)
-            vry = vel[i, 1] - (wz * nx - wx * nz)
-            vrz = vel[i, 2] - (wx * ny - wy * nx)
-            vn = vrx * nx + vry * ny + vrz * nz
-            fn = k * delta * sd - gn * vn * sd
-            if fn <= 0.0:
-                continue
-            vtx = vrx - vn * nx
-            vty = vry - vn * ny
-            vtz = vrz - vn * nz
-            s = _friction(mu_wall, fn, gt, sd, vtx, vty, vtz)
-            ftx = s * vtx
-            fty = s * vty
-            ftz = s * vtz
-            fx += fn * nx + ftx
-            fy += fn * ny + fty
-            fz += fn * nz + ftz
-            tx += -ri * (ny * ftz - nz * fty)
-            ty += -ri * (nz * ftx - nx * ftz)
-            tz += -ri * (nx * fty - ny * ftx)
+            hit, gx, gy, gz, ex, ey, ez = _pair_force(pos, vel, omg, rad, i, nidx[q], k, gn,
+                                                      gt, mu_pp)
+            if hit:
+                fx += gx
+                fy += gy
+                fz += gz
+                cx += ex
+                cy += ey
+                cz += ez
+        ri = rad[i]
         frc[i, 0] = fx
         frc[i, 1] = fy
         frc[i, 2] = fz
-        trq[i, 0] = tx
-        trq[i, 1] = ty
-        trq[i, 2] = tz
+        trq[i, 0] = -ri * cx
+        trq[i, 1] = -ri * cy
+        trq[i, 2] = -ri * cz
+        _add_walls(pos, vel, omg, rad, i, k, gn, gt, mu_wall, box_lo, box_hi, walls, frc, trq)
 
 
 @nb.njit(cache=True)
