@@ -91,3 +91,23 @@ def test_bad_input_names_parameter():
         DemSystem("sand", np.zeros((1, 3)), np.ones(1), Box((0, 0, 0), (1, 1, 1)))
     with pytest.raises(ValueError, match="dt must lie in"):
         DemSystem("glass-3mm", np.zeros((1, 3)), np.ones(1), Box((0, 0, 0), (1, 1, 1)), dt=1.0)
+
+
+def test_same_numbers_for_one_and_two_threads():
+    # Full neighbour lists: each grain sums its own contacts in a fixed order, so the thread
+    # count does not change a single bit.
+    import os
+    import subprocess
+    import sys
+
+    code = ("import hashlib, sys; sys.path.insert(0, 'tests'); import test_dem_engine as t; "
+            "s = t._cluster(2e-5); s.step(400); "
+            "print(hashlib.sha256(s.pos.tobytes() + s.vel.tobytes()).hexdigest())")
+    digests = set()
+    for threads in ("1", "2"):
+        env = dict(os.environ, NUMBA_NUM_THREADS=threads)
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                             text=True, check=True, cwd=os.path.dirname(os.path.dirname(
+                                 os.path.abspath(__file__))))
+        digests.add(out.stdout.strip())
+    assert len(digests) == 1, digests
