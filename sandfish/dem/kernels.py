@@ -19,8 +19,7 @@ this is LIGGGHTS's ``model hertz/stiffness tangential no_history`` with ``tangen
 Neighbour lists are full (each pair is stored twice, once per particle) so that every particle
 sums its own forces in a fixed order: results do not depend on the number of threads, bit for
 bit. (A serial half-list kernel that scatters each pair's force to both grains was tried: with
-half the pair evaluations it ran 1.6x slower here, the scattered writes defeating the
-register accumulation, so it was dropped.)
+half the pair evaluations it ran 1.6-3x slower here under numba, so it was dropped.)
 """
 
 from __future__ import annotations
@@ -149,15 +148,17 @@ def _friction(mu, fn, gt, sd, vtx, vty, vtz):
 
 
 @nb.njit(cache=True, inline="always")
-def _pair_force(pos, vel, omg, rad, i, j, k, gn, gt, mu):
-    """Contact force on grain i from grain j: (touching, F_x, F_y, F_z, c_x, c_y, c_z).
+def _pair_force(xi, yi, zi, vxi, vyi, vzi, oxi, oyi, ozi, ri, pos, vel, omg, rad, j, k, gn, gt,
+                mu):
+    """Contact force on grain i (state passed as scalars) from grain j:
+    (touching, F_x, F_y, F_z, c_x, c_y, c_z).
 
-    ``c = n x F_t`` (n from j to i); the torques are -r_i c on i and -r_j c on j.
+    ``c = n x F_t`` (n from j to i); the torques are -r_i c on i and -r_j c on j. Grain i's
+    state comes in as scalars so that stores into force arrays never force it to be reloaded.
     """
-    dx = pos[i, 0] - pos[j, 0]
-    dy = pos[i, 1] - pos[j, 1]
-    dz = pos[i, 2] - pos[j, 2]
-    ri = rad[i]
+    dx = xi - pos[j, 0]
+    dy = yi - pos[j, 1]
+    dz = zi - pos[j, 2]
     rj = rad[j]
     rs = ri + rj
     d2 = dx * dx + dy * dy + dz * dz
@@ -170,12 +171,12 @@ def _pair_force(pos, vel, omg, rad, i, j, k, gn, gt, mu):
     delta = rs - dist
     sd = math.sqrt(delta)
     # relative velocity of i's contact point with respect to j's
-    wx = ri * omg[i, 0] + rj * omg[j, 0]
-    wy = ri * omg[i, 1] + rj * omg[j, 1]
-    wz = ri * omg[i, 2] + rj * omg[j, 2]
-    vrx = vel[i, 0] - vel[j, 0] - (wy * nz - wz * ny)
-    vry = vel[i, 1] - vel[j, 1] - (wz * nx - wx * nz)
-    vrz = vel[i, 2] - vel[j, 2] - (wx * ny - wy * nx)
+    wx = ri * oxi + rj * omg[j, 0]
+    wy = ri * oyi + rj * omg[j, 1]
+    wz = ri * ozi + rj * omg[j, 2]
+    vrx = vxi - vel[j, 0] - (wy * nz - wz * ny)
+    vry = vyi - vel[j, 1] - (wz * nx - wx * nz)
+    vrz = vzi - vel[j, 2] - (wx * ny - wy * nx)
     vn = vrx * nx + vry * ny + vrz * nz
     fn = k * delta * sd - gn * vn * sd
     if fn <= 0.0:
@@ -263,8 +264,13 @@ def particle_forces(pos, vel, omg, rad, nstart, nidx, k, gn, gt, mu_pp, mu_wall,
         cx = 0.0
         cy = 0.0
         cz = 0.0
+        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+        vxi, vyi, vzi = vel[i, 0], vel[i, 1], vel[i, 2]
+        oxi, oyi, ozi = omg[i, 0], omg[i, 1], omg[i, 2]
+        ri = rad[i]
         for q in range(nstart[i], nstart[i + 1]):
-            hit, gx, gy, gz, ex, ey, ez = _pair_force(pos, vel, omg, rad, i, nidx[q], k, gn,
+            hit, gx, gy, gz, ex, ey, ez = _pair_force(xi, yi, zi, vxi, vyi, vzi, oxi, oyi, ozi,
+                                                      ri, pos, vel, omg, rad, nidx[q], k, gn,
                                                       gt, mu_pp)
             if hit:
                 fx += gx
@@ -273,7 +279,6 @@ def particle_forces(pos, vel, omg, rad, nstart, nidx, k, gn, gt, mu_pp, mu_wall,
                 cx += ex
                 cy += ey
                 cz += ez
-        ri = rad[i]
         frc[i, 0] = fx
         frc[i, 1] = fy
         frc[i, 2] = fz
@@ -556,3 +561,4 @@ def intruder_overlap_mask(pos, rad, shape, center, rot, half, bound):
         dist = math.sqrt((p[0] - qx) ** 2 + (p[1] - qy) ** 2 + (p[2] - qz) ** 2)
         out[i] = inside or dist < rad[i]
     return out
+
