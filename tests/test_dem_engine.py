@@ -111,3 +111,28 @@ def test_same_numbers_for_one_and_two_threads():
                                  os.path.abspath(__file__))))
         digests.add(out.stdout.strip())
     assert len(digests) == 1, digests
+
+
+@pytest.mark.parametrize("shape", ["box", "cylinder"])
+def test_intruder_faces_report_their_own_forces(shape):
+    # One grain pressed onto each face of a resting rod (yawed 30 degrees): the push shows up on
+    # that face only, along the face normal, equal and opposite to the force on the grain.
+    from sandfish.dem import Intruder
+
+    r = 1.5e-3
+    half = (0.02, 0.008, 0.008)
+    rod = Intruder(shape, half, (0.05, 0.05, 0.05), yaw=np.radians(30.0))
+    rot = rod.rotation
+    local = {0: [half[0] + 0.9 * r, 0, 0], 1: [-half[0] - 0.9 * r, 0, 0],
+             2: [0, half[1] + 0.9 * r, 0], 3: [0, -half[1] - 0.9 * r, 0],
+             4: [0, 0, half[2] + 0.9 * r], 5: [0, 0, -half[2] - 0.9 * r]}
+    box = Box((0.0, 0.0, 0.0), (0.1, 0.1, 0.1), walls=(False,) * 6)
+    for face, p in local.items():
+        pos = np.asarray(rod.center) + rot @ np.asarray(p, float)
+        s = DemSystem("glass-3mm", [pos], [r], box, fixed=[True], gravity=0.0)
+        s.set_intruder(rod)
+        faces = s.step(1)
+        normal = rot @ (np.asarray(p) / np.linalg.norm(p))
+        assert np.count_nonzero(np.linalg.norm(faces, axis=1)) == 1
+        assert np.dot(faces[face], normal) < 0  # the grain pushes the face inwards
+        np.testing.assert_allclose(faces[face], -s.frc[0], rtol=1e-12)
