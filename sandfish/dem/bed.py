@@ -5,12 +5,19 @@ Protocol (our stand-in for the paper's air-fluidised bed, section 2):
 1. Grains (50:50 by number of the preset's two diameters, species shuffled with the seed) are
    placed on a jittered cubic lattice of spacing 1.2 d_max (volume fraction ~0.3) filling the
    container's footprint from the floor up, at rest.
-2. They fall and settle under gravity with a *preparation* particle friction ``mu_prep``: high
-   friction (0.5) freezes a loose, loosely packed structure, zero friction lets the grains slide
-   into a dense one. This is how the packing is controlled (a fluidised bed does it with air
-   pulses). Settling stops when the kinetic energy per grain falls below 1e-4 m g d.
-3. The friction is set back to the table S1 value and the bed relaxes (a short quench with a
-   global viscous drag, then free relaxation).
+2. They fall and settle under gravity with a *preparation* particle friction ``mu_prep``
+   (``DemPreset.prep``): high friction (1.0) for the loosely packed bed, 0.15 for the closely
+   packed one. This is how the packing is controlled (a fluidised bed does it with air pulses).
+   Settling stops when the kinetic energy per grain falls below 1e-4 m g d.
+3. The friction is set back to the table S1 value and the bed relaxes (20 ms quench with a
+   global viscous drag of 30/s, then 20 ms free).
+
+Limitation, measured: the contact law has no tangential spring, so friction cannot hold a
+static shear stress; below ~1 cm/s of slip it is viscous and a bed at rest creeps slowly
+denser (about +0.005 in 0.1 s after settling). With table S1 friction the loosest bed we reach
+is ~0.61 (target 0.60; more preparation friction or gentler deposition did not go lower), and
+the closely packed one ~0.62. The measured value is what the rod-drag tables and the fitted
+:class:`~sandfish.media.Medium` carry.
 
 The volume fraction is measured in the bulk: by Monte Carlo sampling points in the region at
 least two mean diameters from every wall, from the floor and from the free surface.
