@@ -12,12 +12,20 @@ fraction), ``rod_drag`` (drag protocol, CSV), ``fit`` (eq. 20 refit, Medium JSON
 (decks for LIGGGHTS, read-back).
 """
 
-from sandfish.dem.bed import Bed, bulk_volume_fraction, pour_bed, surface_height
-from sandfish.dem.collide import CollisionResult, collide
-from sandfish.dem.engine import Box, DemSystem, Intruder
-from sandfish.dem.fit import fit_table, load_medium, save_medium
-from sandfish.dem.presets import PRESETS, DemPreset, get_preset, preset_names
-from sandfish.dem.rod_drag import (
+import numba as _numba
+
+# The parallel kernels' threading layer. Debian's liggghts pulls in TBB, which numba then picks
+# by default; measured on a 27-grain system, one parallel step cost 790 us on 2 TBB threads
+# against 8 us with OpenMP (2.9 us on one thread), and the workqueue layer 420 us even on one.
+# Set before the first parallel launch; it applies to the whole process.
+_numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
+
+from sandfish.dem.bed import Bed  # noqa: E402, bulk_volume_fraction, pour_bed, surface_height
+from sandfish.dem.collide import CollisionResult, collide  # noqa: E402
+from sandfish.dem.engine import Box, DemSystem, Intruder  # noqa: E402
+from sandfish.dem.fit import fit_table, load_medium, save_medium  # noqa: E402
+from sandfish.dem.presets import PRESETS, DemPreset, get_preset, preset_names  # noqa: E402
+from sandfish.dem.rod_drag import (  # noqa: E402
     MODES,
     DragConfig,
     DragResult,
