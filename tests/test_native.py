@@ -244,9 +244,11 @@ def test_attribute_defaults_and_python_side_checks():
 
 
 def test_fallback_to_python_with_a_warning_where_native_is_unavailable():
-    code = ("import warnings, sandfish.swim as s\n"
+    # the warning comes once, at `import sandfish` (which loads the plugin) or at first use
+    code = ("import warnings\n"
             "with warnings.catch_warnings(record=True) as w:\n"
             "    warnings.simplefilter('always')\n"
+            "    import sandfish.swim as s\n"
             "    r = s.simulate('robot', 'plastic-6mm', 0.2, 2.0, cycles=0.5,"
             " transient_cycles=0.0)\n"
             "print(r.eta > 0, any('using the Python granular force' in str(x.message)"
