@@ -187,6 +187,16 @@ def _resolve(body, medium, a_over_lambda, frequency, xi, cycles, transient_cycle
     depth = check_positive("depth", depth, unit="m")
     beta_0 = kinematics.robot_beta0_for(a, xi, n) if body == "robot" else None
     gait = _Gait(body, a, f, xi, n, beta_0)
+    # The implicit step has no joint-limit constraints: refuse a gait the joints cannot follow
+    # (e.g. the paper's robot beyond xi ~ 1.3, section 6) instead of failing mid-run.
+    phases = np.linspace(0.0, 1.0 / f, 64, endpoint=False)
+    peak = float(np.max(np.abs(gait.angles(phases))))
+    limit = float(spec.servo.ctrl_range)
+    if peak > limit:
+        raise ValueError(
+            f"a_over_lambda = {a:g}, xi = {xi:g} needs joint angles up to {math.degrees(peak):.1f}"
+            f" deg at n_segments = {n}, beyond the {body}'s joint range of "
+            f"+-{math.degrees(limit):.0f} deg")
     return med, spec, build_kw, gait, depth
 
 

@@ -152,3 +152,9 @@ def test_cli_swim_bad_input_exits_2():
     out = subprocess.run([sys.executable, "-m", "sandfish.cli", "swim", "--frequency", "-2"],
                          capture_output=True, text=True)
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_gait_beyond_the_joint_range_is_refused_up_front():
+    # Ref: section 6: beyond xi ~ 1.3 the robot's servos cannot reach A/lambda = 0.22.
+    with pytest.raises(ValueError, match="joint range"):
+        swim.simulate("robot", "plastic-6mm", 0.22, 0.5, xi=1.6, cycles=1)
