@@ -163,3 +163,18 @@ def test_cli_curve_writes_png_and_csv(tmp_path):
     lines = csv.read_text().splitlines()
     assert len(lines) == 21 and lines[0].startswith("a_over_lambda")
     assert not list(tmp_path.glob(".*tmp"))  # atomic write left no temporary file
+
+
+def test_cli_reads_a_medium_file(tmp_path):
+    # a medium JSON as `sandfish dem fit` writes it feeds the RFT directly
+    from sandfish.dem import save_medium
+    from sandfish.media import MEDIA
+
+    path = tmp_path / "cp.json"
+    save_medium(path, MEDIA["glass-3mm-cp"])
+    out = _cli("rft", "eta", "--medium-file", str(path), "--json")
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["eta"] == pytest.approx(rft.wave_efficiency(0.22,
+                                                                              "glass-3mm-cp"))
+    missing = _cli("rft", "eta", "--medium-file", str(tmp_path / "none.json"))
+    assert missing.returncode == 2 and "medium_file" in missing.stderr

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 
 import numpy as np
 
@@ -13,8 +14,25 @@ from sandfish.io import write_text_atomic
 from sandfish.media import medium_names
 
 
-def _add_common(p):
+def _add_medium(p):
     p.add_argument("--medium", default="glass-3mm-lp", choices=medium_names())
+    p.add_argument("--medium-file", default=None,
+                   help="a medium JSON written by `sandfish dem fit` (overrides --medium)")
+
+
+def resolve_medium(args):
+    """The preset named by --medium, or the medium read from --medium-file."""
+    if getattr(args, "medium_file", None):
+        from sandfish.dem import load_medium
+
+        if not os.path.isfile(args.medium_file):
+            raise ValueError(f"medium_file {args.medium_file!r} does not exist")
+        return load_medium(args.medium_file)
+    return args.medium
+
+
+def _add_common(p):
+    _add_medium(p)
     p.add_argument("--head-drag", type=float, default=1.0,
                    help="factor on the leading end-cap force (1 flat head, 0.3 tapered bound)")
     p.add_argument("--thrust-scale", type=float, default=1.0,
@@ -32,7 +50,7 @@ def register(subparsers) -> None:
     e.set_defaults(func=_eta)
 
     c = sub.add_parser("curve", help="eta and speed per cycle vs A/lambda (figures 6a, 7a)")
-    c.add_argument("--medium", default="glass-3mm-lp", choices=medium_names())
+    _add_medium(c)
     c.add_argument("--points", type=int, default=100)
     c.add_argument("--out", required=True, help="PNG figure path")
     c.add_argument("--csv", default=None, help="also write the curves as CSV")
@@ -45,7 +63,7 @@ def register(subparsers) -> None:
 
 
 def _eta(args) -> int:
-    res = rft.solve(args.a_over_lambda, args.medium, head_drag=args.head_drag,
+    res = rft.solve(args.a_over_lambda, resolve_medium(args), head_drag=args.head_drag,
                     thrust_scale=args.thrust_scale)
     if args.json:
         print(json.dumps(res.as_dict(), sort_keys=True))
@@ -57,12 +75,14 @@ def _eta(args) -> int:
 
 
 def _optimum(args) -> int:
-    a_opt, spc = rft.optimal_a_over_lambda(args.medium, head_drag=args.head_drag,
+    medium = resolve_medium(args)
+    a_opt, spc = rft.optimal_a_over_lambda(medium, head_drag=args.head_drag,
                                            thrust_scale=args.thrust_scale)
-    out = {"medium": args.medium, "head_drag": args.head_drag,
+    name = medium if isinstance(medium, str) else medium.name
+    out = {"medium": name, "head_drag": args.head_drag,
            "thrust_scale": args.thrust_scale, "a_over_lambda": a_opt, "speed_per_cycle": spc}
     print(json.dumps(out, sort_keys=True) if args.json else
-          f"{args.medium}: max speed {spc:.4f} bl/cycle at A/lambda = {a_opt:.4f}")
+          f"{name}: max speed {spc:.4f} bl/cycle at A/lambda = {a_opt:.4f}")
     return 0
 
 
@@ -90,7 +110,7 @@ def _curve(args) -> int:
         raise ValueError(f"points must lie in [2, 10000], got {args.points}")
     from sandfish.plots import rft_figure, save_figure
 
-    fig, curves = rft_figure(args.medium, n_points=args.points)
+    fig, curves = rft_figure(resolve_medium(args), n_points=args.points)
     save_figure(fig, args.out)
     if args.csv:
         write_text_atomic(args.csv, curves_csv(curves))

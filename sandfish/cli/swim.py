@@ -11,6 +11,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("swim", help="simulate sand-swimming and measure eta")
     p.add_argument("--body", default="sandfish", choices=("sandfish", "robot"))
     p.add_argument("--medium", default="glass-3mm-lp", choices=medium_names())
+    p.add_argument("--medium-file", default=None,
+                   help="a medium JSON written by `sandfish dem fit` (overrides --medium)")
     p.add_argument("--a-over-lambda", type=float, default=0.22)
     p.add_argument("--frequency", type=float, default=2.0, help="Hz")
     p.add_argument("--xi", type=float, default=1.0, help="periods on the body")
@@ -31,8 +33,9 @@ def register(subparsers) -> None:
 
 def _swim(args) -> int:
     from sandfish import swim
+    from sandfish.cli.rft import resolve_medium
 
-    common = dict(body=args.body, medium=args.medium, a_over_lambda=args.a_over_lambda,
+    common = dict(body=args.body, medium=resolve_medium(args), a_over_lambda=args.a_over_lambda,
                   frequency=args.frequency, xi=args.xi, cycles=args.cycles, shape=args.shape,
                   n_segments=args.n_segments, depth=args.depth)
     if args.no_recoil and not args.inertia_free:
