@@ -148,6 +148,27 @@ def _friction(mu, fn, gt, sd, vtx, vty, vtz):
 
 
 @nb.njit(cache=True, inline="always")
+def _contact(nx, ny, nz, delta, vrx, vry, vrz, k, gn, gt, mu):
+    """Eq. 3.6 at one contact of overlap ``delta`` > 0 along unit normal n (pointing at the grain
+    the force acts on), with relative contact-point velocity v_r of that grain:
+    (touching, F_x, F_y, F_z, c_x, c_y, c_z), ``c = n x F_t`` (torque on the grain: -r c)."""
+    sd = math.sqrt(delta)
+    vn = vrx * nx + vry * ny + vrz * nz
+    fn = k * delta * sd - gn * vn * sd
+    if fn <= 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    vtx = vrx - vn * nx
+    vty = vry - vn * ny
+    vtz = vrz - vn * nz
+    s = _friction(mu, fn, gt, sd, vtx, vty, vtz)
+    ftx = s * vtx
+    fty = s * vty
+    ftz = s * vtz
+    return (True, fn * nx + ftx, fn * ny + fty, fn * nz + ftz, ny * ftz - nz * fty,
+            nz * ftx - nx * ftz, nx * fty - ny * ftx)
+
+
+@nb.njit(cache=True, inline="always")
 def _pair_force(xi, yi, zi, vxi, vyi, vzi, oxi, oyi, ozi, ri, pos, vel, omg, rad, j, k, gn, gt,
                 mu):
     """Contact force on grain i (state passed as scalars) from grain j:
@@ -169,7 +190,6 @@ def _pair_force(xi, yi, zi, vxi, vyi, vzi, oxi, oyi, ozi, ri, pos, vel, omg, rad
     ny = dy / dist
     nz = dz / dist
     delta = rs - dist
-    sd = math.sqrt(delta)
     # relative velocity of i's contact point with respect to j's
     wx = ri * oxi + rj * omg[j, 0]
     wy = ri * oyi + rj * omg[j, 1]
@@ -177,19 +197,7 @@ def _pair_force(xi, yi, zi, vxi, vyi, vzi, oxi, oyi, ozi, ri, pos, vel, omg, rad
     vrx = vxi - vel[j, 0] - (wy * nz - wz * ny)
     vry = vyi - vel[j, 1] - (wz * nx - wx * nz)
     vrz = vzi - vel[j, 2] - (wx * ny - wy * nx)
-    vn = vrx * nx + vry * ny + vrz * nz
-    fn = k * delta * sd - gn * vn * sd
-    if fn <= 0.0:
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    vtx = vrx - vn * nx
-    vty = vry - vn * ny
-    vtz = vrz - vn * nz
-    s = _friction(mu, fn, gt, sd, vtx, vty, vtz)
-    ftx = s * vtx
-    fty = s * vty
-    ftz = s * vtz
-    return (True, fn * nx + ftx, fn * ny + fty, fn * nz + ftz, ny * ftz - nz * fty,
-            nz * ftx - nx * ftz, nx * fty - ny * ftx)
+    return _contact(nx, ny, nz, delta, vrx, vry, vrz, k, gn, gt, mu)
 
 
 @nb.njit(cache=True, inline="always")
@@ -209,26 +217,13 @@ def _wall_force(pos, vel, omg, rad, i, w, box_lo, box_hi, k, gn, gt, mu):
     nx = sgn if a == 0 else 0.0
     ny = sgn if a == 1 else 0.0
     nz = sgn if a == 2 else 0.0
-    sd = math.sqrt(delta)
     wx = ri * omg[i, 0]
     wy = ri * omg[i, 1]
     wz = ri * omg[i, 2]
     vrx = vel[i, 0] - (wy * nz - wz * ny)
     vry = vel[i, 1] - (wz * nx - wx * nz)
     vrz = vel[i, 2] - (wx * ny - wy * nx)
-    vn = vrx * nx + vry * ny + vrz * nz
-    fn = k * delta * sd - gn * vn * sd
-    if fn <= 0.0:
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    vtx = vrx - vn * nx
-    vty = vry - vn * ny
-    vtz = vrz - vn * nz
-    s = _friction(mu, fn, gt, sd, vtx, vty, vtz)
-    ftx = s * vtx
-    fty = s * vty
-    ftz = s * vtz
-    return (True, fn * nx + ftx, fn * ny + fty, fn * nz + ftz, ny * ftz - nz * fty,
-            nz * ftx - nx * ftz, nx * fty - ny * ftx)
+    return _contact(nx, ny, nz, delta, vrx, vry, vrz, k, gn, gt, mu)
 
 
 @nb.njit(cache=True, inline="always")
@@ -402,30 +397,22 @@ def intruder_forces(pos, vel, omg, rad, shape, center, rot, half, bound, v_rod, 
         nx = rot[0, 0] * lx + rot[0, 1] * ly + rot[0, 2] * lz
         ny = rot[1, 0] * lx + rot[1, 1] * ly + rot[1, 2] * lz
         nz = rot[2, 0] * lx + rot[2, 1] * ly + rot[2, 2] * lz
-        sd = math.sqrt(delta)
         wx = ri * omg[i, 0]
         wy = ri * omg[i, 1]
         wz = ri * omg[i, 2]
         vrx = vel[i, 0] - v_rod[0] - (wy * nz - wz * ny)
         vry = vel[i, 1] - v_rod[1] - (wz * nx - wx * nz)
         vrz = vel[i, 2] - v_rod[2] - (wx * ny - wy * nx)
-        vn = vrx * nx + vry * ny + vrz * nz
-        fn = k * delta * sd - gn * vn * sd
-        if fn <= 0.0:
+        hit, fx, fy, fz, cx, cy, cz = _contact(nx, ny, nz, delta, vrx, vry, vrz, k, gn, gt,
+                                               mu_bp)
+        if not hit:
             continue
-        vtx = vrx - vn * nx
-        vty = vry - vn * ny
-        vtz = vrz - vn * nz
-        s = _friction(mu_bp, fn, gt, sd, vtx, vty, vtz)
-        fx = fn * nx + s * vtx
-        fy = fn * ny + s * vty
-        fz = fn * nz + s * vtz
         frc[i, 0] += fx
         frc[i, 1] += fy
         frc[i, 2] += fz
-        trq[i, 0] += -ri * (ny * s * vtz - nz * s * vty)
-        trq[i, 1] += -ri * (nz * s * vtx - nx * s * vtz)
-        trq[i, 2] += -ri * (nx * s * vty - ny * s * vtx)
+        trq[i, 0] -= ri * cx
+        trq[i, 1] -= ri * cy
+        trq[i, 2] -= ri * cz
         face_force[face, 0] -= fx
         face_force[face, 1] -= fy
         face_force[face, 2] -= fz
