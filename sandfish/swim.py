@@ -201,12 +201,13 @@ def _resolve(body, medium, a_over_lambda, frequency, xi, cycles, transient_cycle
 
 
 def _params(body, med, a, f, xi, cycles, transient, build_kw, spec, depth, dt, v_eps, seed,
-            method, recoil):
+            method, recoil, dive_angle_deg=0.0, head_stress_factor=1.0):
     return {"body": body, "medium": med.name, "a_over_lambda": a, "frequency": f, "xi": xi,
             "cycles": float(cycles), "transient_cycles": float(transient),
             "shape": build_kw.get("shape", "uniform"), "n_segments": int(spec.n_segments),
             "depth": float(depth), "dt": float(dt), "v_eps": float(v_eps), "seed": int(seed),
-            "method": method, "recoil": bool(recoil)}
+            "method": method, "recoil": bool(recoil), "dive_angle_deg": dive_angle_deg,
+            "head_stress_factor": head_stress_factor}
 
 
 def _mean_axis_angle(heading_head, joint_angles, lengths):
@@ -234,6 +235,7 @@ def simulate(body: str = "sandfish", medium="glass-3mm-lp", a_over_lambda: float
              transient_cycles: float = 1.0, shape: str | None = None,
              n_segments: int | None = None, depth: float | None = None, dt: float = DEFAULT_DT,
              v_eps: float = DEFAULT_V_EPS, seed: int = 0,
+             dive_angle_deg: float = 0.0, head_stress_factor: float = 1.0,
              use_native: bool | None = None) -> SwimResult:
     """Simulate swimming in MuJoCo and measure it.
 
@@ -252,6 +254,12 @@ def simulate(body: str = "sandfish", medium="glass-3mm-lp", a_over_lambda: float
       dt: physics timestep, s (default 1e-4, the implicit step's).
       v_eps: speed regularisation of the granular force, m/s.
       seed: recorded for sweeps; the run itself is deterministic (no random input).
+      dive_angle_deg: tilt of the swimming plane, head down, in [-60, 60] deg (section 7: the
+        sandfish "constrained in a plane at 22 deg"); the force then grows along the body with
+        depth, and gravity is compensated (the bed holds the body). Speeds are measured in the
+        plane.
+      head_stress_factor: factor on the leading-face (head) force, in [0, 10] (section 7: 1.5
+        for the 22 deg dive).
       use_native: the compiled plugin and implicit step (:mod:`sandfish.native`; the same
         numbers as the Python path to ~1e-12); None (default) uses it where it builds, else
         the Python path with one warning; False forces the Python reference; True requires it.
@@ -263,19 +271,28 @@ def simulate(body: str = "sandfish", medium="glass-3mm-lp", a_over_lambda: float
     med, spec, build_kw, gait, depth = _resolve(body, medium, a_over_lambda, frequency, xi,
                                                 cycles, transient_cycles, shape, n_segments,
                                                 depth, dt, v_eps)
+    hsf = float(check_in_range("head_stress_factor", head_stress_factor, 0.0, 10.0))
+    head_drag = float(spec.head_drag) * hsf
+    pitch = math.radians(float(check_in_range("dive_angle_deg", dive_angle_deg, -60.0, 60.0,
+                                              unit="deg")))
     t_wall = _time.perf_counter()
     if use_native is None:
         use_native = native.load() is not None
     if use_native:
-        model = native.granular_model(body, med, z_surface=depth, v_eps=v_eps, root="planar",
-                                      **build_kw)
+        model = native.granular_model(body, med, z_surface=depth, v_eps=v_eps,
+                                      head_drag=head_drag, root="planar",
+                                      dive_angle_deg=dive_angle_deg, **build_kw)
         data = mujoco.MjData(model)
         stepper = native.NativeImplicitStepper(model, data, dt=dt)
     else:
-        model = models.build_model(body, root="planar", **build_kw)
+        model = models.build_model(body, root="planar", dive_angle_deg=dive_angle_deg,
+                                   **build_kw)
         data = mujoco.MjData(model)
-        granular = GranularForce(model, med, z_surface=depth, v_eps=v_eps)
+        granular = GranularForce(model, med, z_surface=depth, v_eps=v_eps, head_drag=head_drag)
         stepper = ImplicitStepper(model, data, granular, dt=dt)
+    # world -> swimming-plane coordinates (the plane is pitched head-down by the dive angle)
+    plane = np.array([[math.cos(pitch), 0.0, -math.sin(pitch)], [0.0, 1.0, 0.0],
+                      [math.sin(pitch), 0.0, math.cos(pitch)]])
 
     hinge_q = np.array([model.jnt_qposadr[model.joint(f"joint_{i}").id]
                         for i in range(gait.n_segments - 1)])
@@ -323,12 +340,12 @@ def simulate(body: str = "sandfish", medium="glass-3mm-lp", a_over_lambda: float
     def record():
         mujoco.mj_forward(model, data)
         times.append(data.time)
-        coms.append(data.subtree_com[root_body].copy())
+        coms.append(plane @ data.subtree_com[root_body])
         yaws.append(data.qpos[yaw_q])
         joints.append(data.qpos[hinge_q].copy())
         commanded.append(gait.angles(data.time))
         x_axis = data.xmat[root_body].reshape(3, 3)[:, 0]
-        snouts.append((data.xpos[root_body] + head_half * x_axis)[:2].copy())
+        snouts.append((plane @ (data.xpos[root_body] + head_half * x_axis))[:2])
 
     record()
     for k in range(1, n_samples + 1):
@@ -341,7 +358,7 @@ def simulate(body: str = "sandfish", medium="glass-3mm-lp", a_over_lambda: float
                     stepper.steps,
                     _params(body, med, gait.a_over_lambda, gait.frequency, gait.xi, cycles,
                             transient_cycles, build_kw, spec, depth, dt, v_eps, seed, "mujoco",
-                            True))
+                            True, float(dive_angle_deg), hsf))
 
 
 def _measure(times, coms, head_yaw, joints, commanded, snouts, spec, gait, transient_cycles,

@@ -213,7 +213,7 @@ def test_plugin_runs_inside_mujoco_rollout_threads():
     assert np.max(np.abs(out[3, -1, 1:4])) > 0  # it moved
 
 
-@pytest.mark.parametrize("key,value", [("v_eps", "-1"), ("side_cs", "abc"), ("head_drag", "2"),
+@pytest.mark.parametrize("key,value", [("v_eps", "-1"), ("side_cs", "abc"), ("head_drag", "12"),
                                        ("reference_depth", "0"), ("z_surface", "nan"),
                                        ("cap_area", "0"), ("cap_gamma", "-0.1")])
 def test_bad_attribute_is_rejected_at_compile_naming_it(key, value):
@@ -238,7 +238,7 @@ def test_attribute_defaults_and_python_side_checks():
     with pytest.raises(ValueError, match="v_eps"):
         native.plugin_attributes("glass-3mm-lp", 0.07, v_eps=0.0)
     with pytest.raises(ValueError, match="head_drag"):
-        native.plugin_attributes("glass-3mm-lp", 0.07, head_drag=1.5)
+        native.plugin_attributes("glass-3mm-lp", 0.07, head_drag=10.5)
     with pytest.raises(ValueError, match="already carries"):
         native.add_plugin(xml, native.plugin_attributes("glass-3mm-lp", 0.07))
 

@@ -158,3 +158,19 @@ def test_gait_beyond_the_joint_range_is_refused_up_front():
     # Ref: section 6: beyond xi ~ 1.3 the robot's servos cannot reach A/lambda = 0.22.
     with pytest.raises(ValueError, match="joint range"):
         swim.simulate("robot", "plastic-6mm", 0.22, 0.5, xi=1.6, cycles=1)
+
+
+def test_dive_with_head_stress_slows_the_tapered_sandfish(tapered_lp):
+    # Ref: section 7: a sandfish constrained in a plane at 22 deg, head stress 1.5 x the body's,
+    # swims ~16 % slower than level. Measured here: 12.6 % (tapered). The tolerance (5-25 %)
+    # brackets the paper's single number: its simulation is DEM-coupled, ours is RFT-forced.
+    dive = swim.simulate(shape="tapered", cycles=1, dive_angle_deg=22.0, head_stress_factor=1.5)
+    reduction = 1.0 - dive.v_x / tapered_lp.v_x
+    assert 0.05 < reduction < 0.25
+    assert dive.parameters["dive_angle_deg"] == 22.0
+    # head stress alone (level) also slows it, the tilt alone (deeper head) too
+    assert swim.simulate(shape="tapered", cycles=1, head_stress_factor=1.5).v_x < tapered_lp.v_x
+    with pytest.raises(ValueError, match="dive_angle_deg"):
+        swim.simulate(dive_angle_deg=80.0)
+    with pytest.raises(ValueError, match="head_stress_factor"):
+        swim.simulate(head_stress_factor=-1.0)

@@ -62,7 +62,7 @@ static double attribute(const mjModel* m, int instance, int i) {
   else if ((i == A_SIDE_AREA || i == A_CAP_AREA) && !(v > 0)) need = "> 0 m^2";
   else if (i == A_REF_DEPTH && !(v > 0)) need = "> 0 m";
   else if (i == A_V_EPS && !(v > 0)) need = "> 0 m/s";
-  else if (i == A_HEAD_DRAG && !(v >= 0 && v <= 1)) need = "in [0, 1]";
+  else if (i == A_HEAD_DRAG && !(v >= 0 && v <= 10)) need = "in [0, 10]";
   if (need) {
     mju_error("%s: attribute '%s' must be %s, got %s", SF_PLUGIN_NAME, kAttr[i], need,
               text && text[0] ? text : "its default");

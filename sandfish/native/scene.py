@@ -35,10 +35,11 @@ def plugin_attributes(medium: Medium | str, z_surface: float, v_eps: float = DEF
       medium: the granular medium (eq. 20 fits of side and cap, rod areas, reference depth).
       z_surface: world z of the bed's free surface, m (finite).
       v_eps: speed regularisation, m/s (> 0).
-      head_drag: cap-law factor of leading faces in [0, 1]; None leaves it to the model's
+      head_drag: cap-law factor of leading faces in [0, 10] (above 1: a head stressed more
+        than a flat one, e.g. the paper's 1.5 x in a dive); None leaves it to the model's
         ``sandfish_head_drag`` numeric (or 1).
     Raises:
-      ValueError: a non-finite z_surface, v_eps <= 0, head_drag outside [0, 1].
+      ValueError: a non-finite z_surface, v_eps <= 0, head_drag outside [0, 10].
     """
     med = get_medium(medium)
     z = float(z_surface)
@@ -55,8 +56,8 @@ def plugin_attributes(medium: Medium | str, z_surface: float, v_eps: float = DEF
                  reference_depth=_num(med.reference_depth), z_surface=_num(z), v_eps=_num(v))
     if head_drag is not None:
         h = float(head_drag)
-        if not (math.isfinite(h) and 0.0 <= h <= 1.0):
-            raise ValueError(f"head_drag must lie in [0, 1] (1 = flat head), got {head_drag!r}")
+        if not (math.isfinite(h) and 0.0 <= h <= 10.0):
+            raise ValueError(f"head_drag must lie in [0, 10] (1 = flat head), got {head_drag!r}")
         attrs["head_drag"] = _num(h)
     return attrs
 
