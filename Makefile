@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test bench lint reproduce clean system-deps
+.PHONY: install demo test bench lint reproduce reproduce-quick clean system-deps
 
 install: $(STAMP)
 
@@ -27,6 +27,9 @@ bench: $(STAMP)
 
 reproduce: $(STAMP)
 	$(BIN)/sandfish reproduce
+
+reproduce-quick: $(STAMP)
+	$(BIN)/sandfish reproduce --quick
 
 lint: $(STAMP)
 	$(BIN)/ruff check sandfish tests examples
