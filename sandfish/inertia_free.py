@@ -183,7 +183,8 @@ def swim(body: PlanarBody, joint_angles: Callable[[float], np.ndarray], frequenc
       frequency: wave frequency f (Hz).
       wavelength: lambda (m) used for eta = v_x / (f lambda).
       medium: preset name or Medium. depth: depth of the body's centre (m; default the medium's
-        reference depth); only the regularisation sees it (every force scales alike).
+        reference depth). It scales every force alike, so it cannot change the zero-force
+        solution; it is kept so that the forces themselves are those of the MuJoCo run.
       cycles: whole cycles to average over (the inertia-free swimmer has no start-up transient).
       v_eps: speed regularisation (m/s), the same as the MuJoCo force's.
       recoil: False holds yaw and lateral motion (only forward speed is solved for).
@@ -246,10 +247,15 @@ def swim(body: PlanarBody, joint_angles: Callable[[float], np.ndarray], frequenc
     com = np.concatenate([np.zeros((1, 2)),
                           np.cumsum(0.5 * dt * (world_v[1:] + world_v[:-1]), axis=0)])
     duration = times[-1]
-    v_x = float(com[-1, 0] / duration)
+    # forward = the mean heading (as sandfish.swim measures it); lateral = across it, drift removed
+    mean_heading = float(np.mean(heading))
+    forward = np.array([math.cos(mean_heading), math.sin(mean_heading)])
+    v_x = float(com[-1] @ forward / duration)
+    across = com @ np.array([-forward[1], forward[0]])
+    across = across - np.polyval(np.polyfit(times, across, 1), times)
     eta = v_x / (frequency * wavelength)
     return InertiaFreeResult(
         time=times, com=com, heading=heading, body_velocity=vel, v_x=v_x, eta=eta,
         wavelength=wavelength, speed_per_cycle=v_x / (frequency * body.length),
         yaw_amplitude_deg=float(np.degrees(0.5 * np.ptp(heading))),
-        lateral_amplitude=float(0.5 * np.ptp(com[:, 1])), recoil=recoil)
+        lateral_amplitude=float(0.5 * np.ptp(across)), recoil=recoil)

@@ -417,6 +417,7 @@ def simulate_inertia_free(body: str = "sandfish", medium="glass-3mm-lp",
                              recoil=recoil)
     wall = _time.perf_counter() - t_wall
     idx = np.arange(0, run.time.size, steps_per_cycle // _SAMPLES_PER_CYCLE)
+    joints = gait.angles(run.time[idx])
     com = np.concatenate([run.com[idx], np.zeros((idx.size, 1))], axis=1)
     # run.heading is the mean-axis yaw; _measure adds the mean hinge offset to a head yaw
     head_yaw = run.heading[idx] - _mean_axis_angle(np.zeros(idx.size), joints, planar.lengths)

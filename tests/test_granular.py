@@ -251,7 +251,7 @@ def test_head_drag_read_from_model_and_scales_caps(lp):
 
 @pytest.mark.parametrize("kwargs,name", [
     (dict(v_eps=0.0), "v_eps"), (dict(v_eps=float("nan")), "v_eps"),
-    (dict(z_surface=float("inf")), "z_surface"), (dict(head_drag=1.5), "head_drag"),
+    (dict(z_surface=float("inf")), "z_surface"), (dict(head_drag=10.5), "head_drag"),
     (dict(medium="sand"), "medium"), (dict(backend="cuda"), "backend"),
 ])
 def test_bad_parameters_raise_naming_them(sandfish_body, kwargs, name):

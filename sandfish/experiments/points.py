@@ -167,7 +167,7 @@ _SIMULATE_PARAMS = {
     "cycles": Param("float", 2.0, 0.5, 1000.0, doc="whole cycles averaged over"),
     "transient_cycles": Param("float", 1.0, 0.0, 100.0, doc="start-up cycles not averaged"),
     "dt": Param("float", 1e-4, 1e-7, 1e-3, unit="s"),
-    "dive_angle_deg": Param("float", 0.0, -90.0, 90.0, unit="deg"),
+    "dive_angle_deg": Param("float", 0.0, -60.0, 60.0, unit="deg"),  # as sandfish.swim
     "head_stress_factor": Param("float", 1.0, 0.0, 10.0),
 }
 # Metrics that measure the run's cost, not the swimmer: kept out of the rows (they differ from
@@ -207,7 +207,8 @@ KINDS: dict[str, Kind] = {
                 doc="sandfish.rft.solve (eq. 3.5)"),
     "inertia_free": Kind("inertia_free", _INERTIA_FREE_PARAMS, _run_inertia_free,
                          _resolve_body_defaults,
-                         sources=("sandfish.inertia_free", "sandfish.kinematics", "sandfish.media",
+                         sources=("sandfish.inertia_free", "sandfish.granular",
+                                  "sandfish.kinematics", "sandfish.media",
                                   "sandfish.rft", "sandfish.models", "sandfish.experiments.bodies",
                                   "sandfish.experiments.points"),
                          doc="sandfish.inertia_free.swim: RFT forces, zero net force/torque"),

@@ -196,8 +196,10 @@ class GranularForce:
                 return 1.0
             head_drag = float(model.numeric_data[model.numeric_adr[nid]])
         v = float(head_drag)
-        if not (math.isfinite(v) and 0.0 <= v <= 1.0):
-            raise ValueError(f"head_drag must lie in [0, 1] (1 = flat head), got {head_drag!r}")
+        if not (math.isfinite(v) and 0.0 <= v <= 10.0):
+            # above 1: a head stressed more than a flat one (the paper's 1.5 x in a dive); the
+            # plugin accepts the same range
+            raise ValueError(f"head_drag must lie in [0, 10] (1 = flat head), got {head_drag!r}")
         return v
 
     # --- evaluation ------------------------------------------------------------------------

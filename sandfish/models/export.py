@@ -7,7 +7,6 @@ identical byte for byte on every run.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 from sandfish.io import write_text_atomic
@@ -51,7 +50,5 @@ def export_models(out: str | Path) -> list[Path]:
         raise ValueError(f"out must be a directory, got the file {str(root)!r}")
     written = []
     for rel, text in export_files().items():
-        path = write_text_atomic(root / rel, text)
-        os.chmod(path, 0o644)  # the atomic temporary file is created owner-only
-        written.append(path)
+        written.append(write_text_atomic(root / rel, text))
     return written

@@ -14,6 +14,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from sandfish import models
+from sandfish.io import write_text_atomic
 from sandfish.media import get_medium
 from sandfish.native.scene import add_plugin, plugin_attributes
 
@@ -74,9 +75,9 @@ def export_granular_scenes(out: str | Path = "models", with_models: bool = False
         if with_models:
             spec = models.body_spec(body, shape=shape)
             model_path = folder / models.model_filename(spec)
-            model_path.write_text(models.model_xml(body, shape=shape))
+            write_text_atomic(model_path, models.model_xml(body, shape=shape))
             paths.append(model_path)
         path = folder / name
-        path.write_text(texts[f"{body}/{name}"])
+        write_text_atomic(path, texts[f"{body}/{name}"])
         paths.append(path)
     return paths
