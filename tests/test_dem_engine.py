@@ -94,8 +94,9 @@ def test_bad_input_names_parameter():
 
 
 def test_same_numbers_for_one_and_two_threads():
-    # Full neighbour lists: each grain sums its own contacts in a fixed order, so the thread
-    # count does not change a single bit.
+    # One thread scatters each pair's force to both grains; two compute the pair forces, then
+    # gather them per grain in the serial order: the thread count must not change a single bit
+    # (tangential history on, walls and contacts in play).
     import os
     import subprocess
     import sys

@@ -4,6 +4,7 @@ One loosely packed 3 mm glass bed (~8,000 grains, 8.4 x 6.4 x 4.5 cm) is poured 
 module; every drag runs on a copy of it (2 cm of travel, steady-state mean over the last cm).
 """
 
+import dataclasses
 import json
 import math
 import shutil
@@ -32,26 +33,37 @@ def test_settled_bed_overlap_and_packing(bed):
     # Table S1 note: hardness chosen so that overlap < 0.4 % of the radius. In our 4.5 cm bed
     # 99 % of the grains are below it; the few above are on the floor under the full column,
     # where force chains concentrate the weight (overlap grows as load^(2/3)): we allow them
-    # 0.6 %. (The paper's 17 cm bed would press the bottom grains ~2.4x harder.)
+    # 0.6 % (measured 0.29 % / 0.41 %). (The paper's 17 cm bed would press the bottom grains
+    # ~2.4x harder.)
     ratio = bed.system.overlaps() / bed.system.rad
     assert np.percentile(ratio, 99) < 0.004, np.percentile(ratio, 99)
     assert ratio.max() < 0.006, ratio.max()
-    # The LP protocol lands within 0.02 of phi = 0.60 (no static friction: beds creep denser,
-    # see sandfish.dem.bed); it must stay a loose random packing, below the CP target + 0.01.
-    assert 0.58 < bed.volume_fraction < 0.63, bed.volume_fraction
+    # Section 2: loosely packed 0.60. Our protocol lands at 0.611: poured with friction 1.0 the
+    # bed is at 0.607, and restoring table S1's mu_pp = 0.10 lets it slump (3 or 10 instead of
+    # 1.0 gave 0.612 / 0.609). 0.015 bounds that known deviation (README, closing note).
+    assert abs(bed.volume_fraction - 0.60) < 0.015, bed.volume_fraction
 
 
-def test_force_speed_independent(bed, drags):
+def test_closely_packed_bed_is_denser():
+    # Section 2: closely packed 0.62 (measured 0.617; 0.01 is the seed-to-seed spread of this
+    # small bed's bulk estimate), and denser than the LP bed of the same seed (0.611): the
+    # tangential spring holds each packing once it has settled.
+    cp = prepare_bed(dataclasses.replace(CFG, packing="cp"))
+    assert abs(cp.volume_fraction - 0.62) < 0.01, cp.volume_fraction
+    assert cp.volume_fraction > prepare_bed(CFG).volume_fraction + 0.003
+
+
+def test_force_speed_independent(bed):
     # Paper section 5.1: granular drag is speed independent below ~40 cm/s; the issue asks for
-    # 10 % between two speeds. Our medium does not quite get there: with history-free,
-    # regularised friction (viscous below ~1 cm/s of slip, the explicit-stability limit at this
-    # dt) and the paper's viscous normal damping, it is rate-strengthening by ~12 % per
-    # doubling of speed (measured, psi = 90, 3 cm travel: 0.894 / 1.021 / 1.139 N at
-    # 5 / 10 / 20 cm/s). We assert 20 % -- a known deviation, reported -- so that a regression
-    # towards a grossly rate-dependent medium still fails.
-    slow = drag_once(bed, CFG, 90.0, speed=0.1)
-    fast = drags[90.0]
-    assert abs(slow.side_perp_N - fast.side_perp_N) / fast.side_perp_N < 0.20, (slow, fast)
+    # 10 % between two speeds. Measured (psi = 90, LP): 0.806 / 0.902 / 1.046 N at 5 / 10 /
+    # 20 cm/s at 2.5 cm depth, but 1.141 / 1.217 N at 5 / 10 cm/s at 3.2 cm. Turning the
+    # normal damping off leaves it (0.808 / 0.940 N), and so did the tangential spring: this is
+    # the inertial-number rheology of the medium (I ~ v / (d sqrt(P / rho)), P the overburden),
+    # which fades with depth -- the paper's rods ran at 7.6 cm. We test at 3.2 cm, 5 vs 10 cm/s.
+    depth = 0.032
+    slow = drag_once(bed, CFG, 90.0, depth=depth, speed=0.05)
+    fast = drag_once(bed, CFG, 90.0, depth=depth, speed=0.1)
+    assert abs(slow.side_perp_N - fast.side_perp_N) / fast.side_perp_N < 0.10, (slow, fast)
 
 
 def test_force_grows_linearly_with_depth(bed, drags):

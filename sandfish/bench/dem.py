@@ -1,9 +1,11 @@
 """DEM benchmark: particle-steps per second of sandfish.dem and of LIGGGHTS on one settled bed.
 
 The bed: ~20,000 bidisperse 3 mm glass grains poured and settled by :func:`pour_bed`
-(12 x 12 cm footprint), stepped at dt = 1e-5 s with the same contact law in both engines
-(LIGGGHTS ``hertz/stiffness``, no tangential history). Runs are interleaved (ours 1 thread,
-LIGGGHTS 1 rank, ours 2 threads, LIGGGHTS 2 ranks, repeated) and reported as rates and ratios.
+(12 x 12 cm footprint), stepped at dt = 1e-5 s with the same contact law in both engines:
+LIGGGHTS ``hertz/stiffness`` with ``tangential no_history`` (the issue's benchmark law), then
+both with ``tangential history`` (our default, the one the rod drags use). Runs are interleaved
+(ours 1 thread, LIGGGHTS 1 rank, ours 2 threads, LIGGGHTS 2 ranks, repeated) and reported as
+rates and ratios.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "sandfi
 def _bed(quick: bool) -> DemSystem:
     """The settled benchmark bed, poured once and cached (pouring costs ~3e8 particle-steps)."""
     height = 0.02 if quick else 0.0395
-    path = CACHE / f"bench-bed-glass-3mm-{height:g}.npz"
+    path = CACHE / f"bench-bed-v2-glass-3mm-{height:g}.npz"
     if path.exists():
         s, _ = DemSystem.load(path)
     else:
@@ -55,28 +57,42 @@ def _liggghts(system: DemSystem, steps: int, ranks: int, folder: Path) -> float:
     return atoms * nsteps / seconds
 
 
+def _rates(system: DemSystem, tangential: str, steps: int, repeats: int,
+           max_threads: int) -> dict[str, float]:
+    """Best particle-steps/s of each engine and parallelism, runs interleaved."""
+    system.set_tangential(tangential)
+    rates: dict[str, list[float]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeats):
+            rates.setdefault("ours-1", []).append(_ours(system, steps, 1))
+            rates.setdefault("lig-1", []).append(_liggghts(system, steps, 1, Path(tmp)))
+            rates.setdefault("ours-n", []).append(_ours(system, steps, max_threads))
+            rates.setdefault("lig-2", []).append(_liggghts(system, steps, 2, Path(tmp)))
+    return {k: max(v) for k, v in rates.items()}
+
+
 def run(quick: bool) -> list[Row]:
     system = _bed(quick)
     steps = 100 if quick else 400
+    repeats = 1 if quick else 2
     max_threads = min(2, numba.config.NUMBA_NUM_THREADS)
-    rates: dict[str, list[float]] = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(1 if quick else 2):
-            rates.setdefault("ours-1", []).append(_ours(system, steps, 1))
-            rates.setdefault("lig-1", []).append(_liggghts(system, steps, 1, Path(tmp)))
-            rates.setdefault(f"ours-{max_threads}", []).append(
-                _ours(system, steps, max_threads))
-            rates.setdefault("lig-2", []).append(_liggghts(system, steps, 2, Path(tmp)))
-    numba.set_num_threads(max_threads)
-    best = {k: max(v) for k, v in rates.items()}
-    note = f"{system.n} grains, dt {DT} s, {steps} steps, best of {len(rates['ours-1'])}"
-    rows = [Row("dem", "sandfish.dem, 1 thread", best["ours-1"], "particle-steps/s", note),
-            Row("dem", f"sandfish.dem, {max_threads} threads", best[f"ours-{max_threads}"],
+    note = f"{system.n} grains, dt {DT} s, {steps} steps, best of {repeats}"
+    rows = []
+    for tangential, goal in (("no_history", True), ("history", False)):
+        best = _rates(system, tangential, steps, repeats, max_threads)
+        law = f"tangential {tangential}"
+        rows += [
+            Row("dem", f"sandfish.dem, 1 thread, {law}", best["ours-1"], "particle-steps/s",
+                note),
+            Row("dem", f"sandfish.dem, {max_threads} threads, {law}", best["ours-n"],
                 "particle-steps/s", note),
-            Row("dem", "LIGGGHTS 3.8, 1 rank", best["lig-1"], "particle-steps/s", note),
-            Row("dem", "LIGGGHTS 3.8, 2 ranks", best["lig-2"], "particle-steps/s", note),
-            Row("dem", "ratio ours(1 thread) / LIGGGHTS(1 rank)",
-                best["ours-1"] / best["lig-1"], "x", "goal >= 1.5"),
-            Row("dem", f"ratio ours({max_threads} threads) / LIGGGHTS(2 ranks)",
-                best[f"ours-{max_threads}"] / best["lig-2"], "x", "goal >= 1")]
+            Row("dem", f"LIGGGHTS 3.8, 1 rank, {law}", best["lig-1"], "particle-steps/s", note),
+            Row("dem", f"LIGGGHTS 3.8, 2 ranks, {law}", best["lig-2"], "particle-steps/s",
+                note),
+            Row("dem", f"ratio ours(1 thread) / LIGGGHTS(1 rank), {law}",
+                best["ours-1"] / best["lig-1"], "x", "goal >= 1.5" if goal else ""),
+            Row("dem", f"ratio ours({max_threads} threads) / LIGGGHTS(2 ranks), {law}",
+                best["ours-n"] / best["lig-2"], "x", "goal >= 1" if goal else ""),
+        ]
+    numba.set_num_threads(max_threads)
     return rows

@@ -9,15 +9,15 @@ Protocol (our stand-in for the paper's air-fluidised bed, section 2):
    (``DemPreset.prep``): high friction (1.0) for the loosely packed bed, 0.15 for the closely
    packed one. This is how the packing is controlled (a fluidised bed does it with air pulses).
    Settling stops when the kinetic energy per grain falls below 1e-4 m g d.
-3. The friction is set back to the table S1 value and the bed relaxes (20 ms quench with a
-   global viscous drag of 30/s, then 20 ms free).
+3. The friction is set back to the table S1 value; the bed slumps a little, is quenched for
+   20 ms (global viscous drag 30/s) and settles freely until the kinetic energy per grain is
+   below 1e-6 m g d (at rest: the median grain then moves < 0.1 um in 50 ms).
 
-Limitation, measured: the contact law has no tangential spring, so friction cannot hold a
-static shear stress; below ~1 cm/s of slip it is viscous and a bed at rest creeps slowly
-denser (about +0.005 in 0.1 s after settling). With table S1 friction the loosest bed we reach
-is ~0.61 (target 0.60; more preparation friction or gentler deposition did not go lower), and
-the closely packed one ~0.62. The measured value is what the rod-drag tables and the fitted
-:class:`~sandfish.media.Medium` carry.
+Measured on the tiny rod-drag beds (8.4 x 6.4 cm, 4.5 cm deep, seed 0): LP 0.611 (0.607 before
+step 3; preparation friction 3 or 10 instead of 1 gave 0.612 / 0.609, so 0.60 is not reached
+with table S1's slippery mu_pp = 0.10), CP 0.617. The tangential spring of the default friction
+holds a packing once it has settled (with the history-free friction a bed at rest crept
+~+0.005 in 0.1 s, and LP ended near 0.62 too).
 
 The volume fraction is measured in the bulk: by Monte Carlo sampling points in the region at
 least two mean diameters from every wall, from the floor and from the free surface.
@@ -177,11 +177,18 @@ def pour_bed(preset: str | DemPreset, footprint=(0.08, 0.08), fill_height: float
     while t < max_settle_time and system.kinetic_energy_per_grain() > ke_stop:
         system.advance(chunk, progress=False, viscous=viscous_prep)
         t += chunk
-    # back to the table S1 friction; quench, then relax freely
+    # back to the table S1 friction: the packing slumps a little (measured: phi 0.607 -> 0.611
+    # in 50 ms for LP) and comes to rest again; quench briefly, then settle freely by the same
+    # criterion
     system.mu_pp = p.grains.mu_pp
     system.advance(0.02, viscous=30.0)
-    system.advance(0.02)
-    t += 0.04
+    t += 0.02
+    settle_end = t + max_settle_time
+    while True:
+        system.advance(chunk)
+        t += chunk
+        if system.kinetic_energy_per_grain() <= ke_stop * 1e-2 or t >= settle_end:
+            break
     z_s = surface_height(system)
     phi = bulk_volume_fraction(system, z_s, seed=seed)
     return Bed(system=system, packing=packing, volume_fraction=phi, surface_z=z_s,

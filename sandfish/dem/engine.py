@@ -12,6 +12,7 @@ import dataclasses
 import math
 import os
 
+import numba
 import numpy as np
 from tqdm import tqdm
 
@@ -19,7 +20,9 @@ from sandfish.dem import kernels
 from sandfish.dem.presets import GRAVITY, DemPreset, get_preset
 from sandfish.io import atomic_path
 
-__all__ = ["Box", "Intruder", "DemSystem"]
+__all__ = ["Box", "Intruder", "DemSystem", "TANGENTIAL_MODELS"]
+
+TANGENTIAL_MODELS = ("history", "no_history")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,11 +104,14 @@ class DemSystem:
       mu_pp: override of the particle friction (bed preparation), or None for the preset's.
       gravity: magnitude (m/s^2) along world -z.
       dt: time step (s), or None for the preset's.
+      tangential: "history" (tangential spring, Coulomb cap; the default) or "no_history"
+        (viscous regularisation): see :mod:`sandfish.dem.kernels`.
     """
 
     def __init__(self, preset: str | DemPreset, positions, radii, box: Box, *, fixed=None,
                  friction: bool = True, damping: bool = True, mu_pp: float | None = None,
-                 gravity: float = GRAVITY, dt: float | None = None):
+                 gravity: float = GRAVITY, dt: float | None = None,
+                 tangential: str = "history"):
         self.preset = get_preset(preset)
         pos = np.ascontiguousarray(positions, dtype=float)
         rad = np.ascontiguousarray(radii, dtype=float)
@@ -136,7 +142,7 @@ class DemSystem:
         self.g = np.array([0.0, 0.0, -float(gravity)])
         self.k = g.hardness
         self.gn = g.damping if damping else 0.0
-        self.gt = self.preset.tangential_damping if friction else 0.0
+        self.friction = bool(friction)
         mu = g.mu_pp if mu_pp is None else float(mu_pp)
         if not (0.0 <= mu <= 10.0):
             raise ValueError(f"mu_pp must lie in [0, 10], got {mu_pp!r}")
@@ -148,6 +154,14 @@ class DemSystem:
         self.intruder: Intruder | None = None
         self.intruder_time = 0.0  # time since the intruder's reference position
         self._forces_valid = False
+        # contact history: half neighbour list (start, index) and the tangential displacement
+        # (m) of every listed pair, of every grain on each box face and on the intruder
+        self.nstart = np.zeros(self.n + 1, np.int64)
+        self.nidx = np.zeros(0, np.int64)
+        self.shear = np.zeros((3, 0))
+        self.shear_wall = np.zeros((self.n, 18))
+        self.shear_rod = np.zeros((self.n, 3))
+        self.set_tangential(tangential)
 
     # --- state ------------------------------------------------------------------------------
     @property
@@ -170,6 +184,7 @@ class DemSystem:
     def set_intruder(self, intruder: Intruder | None):
         self.intruder = intruder
         self.intruder_time = 0.0
+        self.shear_rod[:] = 0.0
         self._forces_valid = False
 
     def overlaps_intruder(self) -> np.ndarray:
@@ -182,23 +197,56 @@ class DemSystem:
     def remove_particles(self, mask):
         """Delete the particles where ``mask`` is True (e.g. those overlapping a new intruder)."""
         keep = ~np.asarray(mask, bool)
-        for name in ("pos", "rad", "vel", "omg", "frc", "trq", "mass", "inv_m", "inv_i"):
+        owner = np.repeat(np.arange(self.n), np.diff(self.nstart))
+        kept_pair = keep[owner] & keep[self.nidx]
+        new_id = np.cumsum(keep) - 1
+        counts = np.bincount(new_id[owner[kept_pair]], minlength=int(keep.sum()))
+        self.nstart = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        self.nidx = np.ascontiguousarray(new_id[self.nidx[kept_pair]], dtype=np.int64)
+        self.shear = np.ascontiguousarray(self.shear[:, kept_pair])
+        for name in ("pos", "rad", "vel", "omg", "frc", "trq", "mass", "inv_m", "inv_i",
+                     "shear_wall", "shear_rod"):
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[keep]))
+        self._forces_valid = False
+
+    def set_tangential(self, tangential: str) -> None:
+        """Switch the friction regularisation ("history" or "no_history"); clears the contact
+        history."""
+        if tangential not in TANGENTIAL_MODELS:
+            raise ValueError(f"tangential must be one of {', '.join(TANGENTIAL_MODELS)}, got "
+                             f"{tangential!r}")
+        friction = self.friction
+        history = tangential == "history"
+        self.tangential = tangential
+        self.gt = (self.preset.spring_damping if history else self.preset.tangential_damping
+                   ) if friction else 0.0
+        self.kt = (self.preset.tangential_stiffness_ratio * 1.5 * self.k
+                   if friction and history else 0.0)
+        self.shear[:] = 0.0
+        self.shear_wall[:] = 0.0
+        self.shear_rod[:] = 0.0
         self._forces_valid = False
 
     def _walls(self):
         return np.array(self.box.walls, dtype=np.bool_)
 
+    def _laws(self, dt_shear: float):
+        """(k, G_n, G_t, K_t, mu, dt_shear) of grain pairs, walls and the intruder."""
+        base = (self.k, self.gn, self.gt, self.kt)
+        return tuple((*base, mu, dt_shear) for mu in (self.mu_pp, self.mu_wall, self.mu_bp))
+
     def _refresh_forces(self):
         lo, hi = np.asarray(self.box.lo, float), np.asarray(self.box.hi, float)
-        nstart, nidx = kernels.build_neighbor_list(self.pos, self.rad, lo, hi, self.preset.skin)
-        kernels.particle_forces(self.pos, self.vel, self.omg, self.rad, nstart, nidx, self.k,
-                                self.gn, self.gt, self.mu_pp, self.mu_wall, lo, hi,
-                                self._walls(), self.frc, self.trq)
+        law_pp, law_wall, law_bp = self._laws(0.0)
+        history = self.tangential == "history"
+        self.nstart, self.nidx, self.shear = kernels.forces_now(
+            self.pos, self.vel, self.omg, self.rad, self.nstart, self.nidx, self.shear, law_pp,
+            law_wall, history, lo, hi, self._walls(), self.shear_wall, self.preset.skin,
+            self.frc, self.trq, numba.get_num_threads() == 1)
         rod_on, shape, c, rot, half, bound, v = self._rod_args()
         if rod_on:
             kernels.intruder_forces(self.pos, self.vel, self.omg, self.rad, shape, c, rot, half,
-                                    bound, v, self.k, self.gn, self.gt, self.mu_bp, self.frc,
+                                    bound, v, law_bp, history, self.shear_rod, self.frc,
                                     self.trq, np.zeros((kernels.N_FACES, 3)))
         self._forces_valid = True
 
@@ -216,10 +264,13 @@ class DemSystem:
             return face_sum
         lo, hi = np.asarray(self.box.lo, float), np.asarray(self.box.hi, float)
         rod_on, shape, c, rot, half, bound, v = self._rod_args()
-        kernels.run(self.pos, self.vel, self.omg, self.frc, self.trq, self.rad, self.inv_m,
-                    self.inv_i, self.g, self.dt, nsteps, self.k, self.gn, self.gt, self.mu_pp,
-                    self.mu_wall, lo, hi, self._walls(), self.preset.skin, rod_on, shape, c, rot,
-                    half, bound, v, self.mu_bp, face_sum, float(viscous))
+        law_pp, law_wall, law_bp = self._laws(self.dt)
+        _, self.nstart, self.nidx, self.shear = kernels.run(
+            self.pos, self.vel, self.omg, self.frc, self.trq, self.rad, self.inv_m, self.inv_i,
+            self.g, self.dt, nsteps, law_pp, law_wall, law_bp, self.tangential == "history", lo,
+            hi, self._walls(), self.preset.skin, self.nstart, self.nidx, self.shear,
+            self.shear_wall, self.shear_rod, rod_on, shape, c, rot, half, bound, v, face_sum,
+            float(viscous), numba.get_num_threads() == 1)
         if not np.all(np.isfinite(self.pos)):
             raise FloatingPointError(
                 f"DEM state became non-finite after {self.steps + nsteps} steps "
@@ -281,16 +332,19 @@ class DemSystem:
             1, int(mobile.sum()))
 
     # --- checkpoints ------------------------------------------------------------------------
-    _ARRAYS = ("pos", "rad", "vel", "omg", "frc", "trq", "mass", "inv_m", "inv_i", "g")
+    _ARRAYS = ("pos", "rad", "vel", "omg", "frc", "trq", "mass", "inv_m", "inv_i", "g",
+               "nstart", "nidx", "shear", "shear_wall", "shear_rod")
 
     def save(self, path: str | os.PathLike, **meta) -> None:
         """Write a checkpoint (npz, atomically); ``meta`` values must be numbers or strings."""
         scalars = dict(time=self.time, steps=self.steps, dt=self.dt, k=self.k, gn=self.gn,
-                       gt=self.gt, mu_pp=self.mu_pp, mu_wall=self.mu_wall, mu_bp=self.mu_bp,
+                       gt=self.gt, kt=self.kt, mu_pp=self.mu_pp, mu_wall=self.mu_wall,
+                       mu_bp=self.mu_bp,
                        intruder_time=self.intruder_time, forces_valid=self._forces_valid)
         arrays = {name: getattr(self, name) for name in self._ARRAYS}
         extra = {"box_lo": np.asarray(self.box.lo), "box_hi": np.asarray(self.box.hi),
-                 "box_walls": np.asarray(self.box.walls), "preset": np.asarray(self.preset.name)}
+                 "box_walls": np.asarray(self.box.walls), "preset": np.asarray(self.preset.name),
+                 "tangential": np.asarray(self.tangential)}
         if self.intruder is not None:
             r = self.intruder
             extra.update(rod_shape=np.asarray(r.shape), rod_half=np.asarray(r.half_extents),
@@ -307,12 +361,16 @@ class DemSystem:
         """Read a checkpoint written by :meth:`save`. Returns (system, meta)."""
         with np.load(path, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
+        if "tangential" not in data:
+            raise ValueError(f"{path}: checkpoint from a sandfish.dem without contact history; "
+                             "prepare it again")
         box = Box(tuple(data["box_lo"]), tuple(data["box_hi"]),
                   tuple(bool(w) for w in data["box_walls"]))
-        sys_ = cls(str(data["preset"]), data["pos"], data["rad"], box, dt=float(data["s_dt"]))
+        sys_ = cls(str(data["preset"]), data["pos"], data["rad"], box, dt=float(data["s_dt"]),
+                   tangential=str(data["tangential"]))
         for name in cls._ARRAYS:
             setattr(sys_, name, np.ascontiguousarray(data[name]))
-        for name in ("time", "k", "gn", "gt", "mu_pp", "mu_wall", "mu_bp", "intruder_time"):
+        for name in ("time", "k", "gn", "gt", "kt", "mu_pp", "mu_wall", "mu_bp", "intruder_time"):
             setattr(sys_, name, float(data[f"s_{name}"]))
         sys_.steps = int(data["s_steps"])
         if "rod_shape" in data:

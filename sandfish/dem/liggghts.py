@@ -1,16 +1,19 @@
 """LIGGGHTS decks for the same beds and rod drags: full-size runs and our cross-check.
 
 LIGGGHTS 3.8 (Debian package ``liggghts``, binary ``/usr/bin/liggghts``; MPI from
-``openmpi-bin``, pulled in by the package) with ``model hertz/stiffness tangential no_history``
-computes, per contact (its ``normal_model_hertz_stiffness.h``)::
+``openmpi-bin``, pulled in by the package) with ``model hertz/stiffness`` computes, per contact
+(its ``normal_model_hertz_stiffness.h`` and ``tangential_model_*.h``)::
 
     F_n = sqrt(R* delta) (k_n delta - m* gamma_n v_n)
-    F_t = min(mu |F_n|, sqrt(R* delta) m* gamma_t |v_t|)
+    no_history:  F_t = min(mu |F_n|, sqrt(R* delta) m* gamma_t |v_t|)
+    history:     F_t = -sqrt(R* delta) (k_t s + m* gamma_t v_t), capped at mu |F_n|
 
-with R* and m* the effective radius and mass (a wall: the grain's). Our law (eq. 3.6) is the same
-with, per pair of atom types (converted once, here)::
+with R* and m* the effective radius and mass (a wall: the grain's) and s the contact's
+tangential displacement. Our law (eq. 3.6, either regularisation of :mod:`sandfish.dem.kernels`)
+is the same with, per pair of atom types (converted once, here)::
 
-    k_n = k / sqrt(R*),   gamma_n = G_n / (sqrt(R*) m*),   gamma_t = G_t / (sqrt(R*) m*)
+    k_n = k / sqrt(R*),  k_t = K_t / sqrt(R*),  gamma_n = G_n / (sqrt(R*) m*),
+    gamma_t = G_t / (sqrt(R*) m*)
 
 so the two engines integrate the same equations on the same bed (``limitForce on`` clips the
 grain-grain normal force at zero as we do; LIGGGHTS's walls and meshes take no such keyword, so
@@ -66,6 +69,7 @@ def contact_tables(system: DemSystem) -> dict[str, np.ndarray]:
     rho = system.preset.grains.density
     mass = rho * 4.0 / 3.0 * math.pi * radii**3
     kn = np.zeros((4, 4))
+    kt = np.zeros((4, 4))
     gn = np.zeros((4, 4))
     gt = np.zeros((4, 4))
     mu = np.zeros((4, 4))
@@ -85,10 +89,11 @@ def contact_tables(system: DemSystem) -> dict[str, np.ndarray]:
             else:  # wall-wall / wall-rod: never in contact; any positive value
                 reff, meff, friction = radii[0], mass[0], 0.0
             kn[a, b] = system.k / math.sqrt(reff)
+            kt[a, b] = system.kt / math.sqrt(reff)
             gn[a, b] = system.gn / (math.sqrt(reff) * meff)
             gt[a, b] = system.gt / (math.sqrt(reff) * meff)
             mu[a, b] = friction
-    return {"kn": kn, "gamman": gn, "gammat": gt, "mu": mu, "radii": radii}
+    return {"kn": kn, "kt": kt, "gamman": gn, "gammat": gt, "mu": mu, "radii": radii}
 
 
 def write_data_file(path: Path, system: DemSystem) -> None:
@@ -170,14 +175,15 @@ def write_deck(folder: str | os.PathLike, system: DemSystem, relax_steps: int, r
     tab = contact_tables(system)
     lo, hi = system.box.lo, system.box.hi
     # wall/gran takes no limitForce keyword: wall contacts are not clipped at F_n = 0 there
-    walls_gran = "wall/gran model hertz/stiffness tangential no_history"
-    pair = "pair_style gran model hertz/stiffness tangential no_history limitForce on"
+    model = f"model hertz/stiffness tangential {system.tangential}"
+    walls_gran = f"wall/gran {model}"
+    pair = f"pair_style gran {model} limitForce on"
     lines = [
         "# sandfish.dem -> LIGGGHTS: same bed, same contact law (see sandfish/dem/liggghts.py)",
         "atom_style granular", "atom_modify map array", "boundary f f f", "newton off",
         "communicate single vel yes", "units si", "read_data bed.data",
         f"neighbor {system.preset.skin:.9g} bin", "neigh_modify delay 0",
-        _matrix("kn", tab["kn"]), _matrix("kt", np.zeros((4, 4))),
+        _matrix("kn", tab["kn"]), _matrix("kt", tab["kt"]),
         _matrix("gamman", tab["gamman"]), _matrix("gammat", tab["gammat"]),
         _matrix("coefficientFriction", tab["mu"]),
         pair, "pair_coeff * *", f"timestep {system.dt:.10g}",

@@ -24,12 +24,21 @@ class DemPreset:
       grains: table S1 parameters (from :data:`sandfish.media.GRAINS`).
       dt: time step, s. About a tenth of the Hertz contact time at the 0.48 m/s table S1 impact
         (0.19 ms for 3 mm glass, 0.75 ms for 6 mm plastic).
-      tangential_damping: G_t, kg m^-1/2 s^-1, the slope of the viscous branch that regularises
-        Coulomb friction near zero slip: |F_t| = min(mu F_n, G_t delta^(1/2) |v_t|). Chosen as
-        large as the time step allows (G_t delta^(1/2) dt / m_eff, m_eff = m/7 with rotation,
-        stays below 2 for the overlaps of a bed), so that friction reaches mu F_n at slip speeds
-        of ~1 cm/s. With 150 instead of 250 (3 mm glass) the drag force at 10 cm/s fell 16 %
-        below that at 20 cm/s; with 250 the two agree within 5 %.
+      tangential_damping: G_t (kg m^-1/2 s^-1) of the ``no_history`` friction: the slope of the
+        viscous branch that regularises Coulomb friction near zero slip, |F_t| = min(mu F_n,
+        G_t delta^(1/2) |v_t|). Chosen as large as the time step allows (G_t delta^(1/2) dt /
+        m_eff, m_eff = m/7 with rotation, stays below 2 for the overlaps of a bed), so that
+        friction reaches mu F_n at slip speeds of ~1 cm/s. Even so the drag then depends on the
+        drag speed (~12 % per doubling measured at 5-20 cm/s): slowly slipping contacts carry
+        less than mu F_n.
+      spring_damping: G_t (kg m^-1/2 s^-1) of the ``history`` friction, damping the tangential
+        spring while a contact sticks. We take table S1's G_n (the paper gives no tangential
+        value).
+      tangential_stiffness_ratio: K_t / (3/2 k) of the ``history`` friction: the tangential
+        spring K_t delta^(1/2) as a fraction of the normal contact stiffness dF_n/d delta =
+        (3/2) k delta^(1/2). 2/7 (Silbert et al. 2001, Phys. Rev. E 64, 051302) makes the
+        tangential oscillation of two rolling spheres as fast as the normal one, so the time
+        step of the normal contact suffices.
       skin: neighbour-list skin, m.
       wall_friction: Coulomb coefficient between grains and the container walls (the paper does
         not give one; we take mu_pp, the walls being lined with the same material).
@@ -42,8 +51,10 @@ class DemPreset:
     grains: Grains
     dt: float
     tangential_damping: float
+    spring_damping: float
     skin: float
     prep: dict
+    tangential_stiffness_ratio: float = 2.0 / 7.0
 
     @property
     def name(self) -> str:
@@ -63,6 +74,7 @@ PRESETS: dict[str, DemPreset] = {
         grains=GRAINS["glass-3mm"],
         dt=2e-5,
         tangential_damping=250.0,
+        spring_damping=GRAINS["glass-3mm"].damping,
         skin=0.3e-3,
         prep={"lp": (1.0, 0.0), "cp": (0.15, 0.0)},
     ),
@@ -70,6 +82,7 @@ PRESETS: dict[str, DemPreset] = {
         grains=GRAINS["plastic-6mm"],
         dt=7e-5,
         tangential_damping=100.0,
+        spring_damping=GRAINS["plastic-6mm"].damping,
         skin=0.6e-3,
         prep={"lp": (1.0, 0.0), "cp": (0.15, 0.0)},
     ),
