@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test bench lint reproduce reproduce-quick clean system-deps
+.PHONY: install demo test bench lint reproduce reproduce-quick reproduce-dem clean system-deps
 
 install: $(STAMP)
 
@@ -30,6 +30,10 @@ reproduce: $(STAMP)
 
 reproduce-quick: $(STAMP)
 	$(BIN)/sandfish reproduce --quick
+
+# DEM rod drags (user mode, LP and CP), eq. 20 refits, eta: docs/dem/ (resumable in out/dem)
+reproduce-dem: $(STAMP)
+	$(BIN)/python -m sandfish.dem.reproduce --work out/dem --out docs/dem
 
 lint: $(STAMP)
 	$(BIN)/ruff check sandfish tests examples

@@ -55,14 +55,12 @@ def test_closely_packed_bed_is_denser():
 
 def test_force_speed_independent(bed):
     # Paper section 5.1: granular drag is speed independent below ~40 cm/s; the issue asks for
-    # 10 % between two speeds. Measured (psi = 90, LP): 0.806 / 0.902 / 1.046 N at 5 / 10 /
-    # 20 cm/s at 2.5 cm depth, but 1.141 / 1.217 N at 5 / 10 cm/s at 3.2 cm. Turning the
-    # normal damping off leaves it (0.808 / 0.940 N), and so did the tangential spring: this is
-    # the inertial-number rheology of the medium (I ~ v / (d sqrt(P / rho)), P the overburden),
-    # which fades with depth -- the paper's rods ran at 7.6 cm. We test at 3.2 cm, 5 vs 10 cm/s.
-    depth = 0.032
-    slow = drag_once(bed, CFG, 90.0, depth=depth, speed=0.05)
-    fast = drag_once(bed, CFG, 90.0, depth=depth, speed=0.1)
+    # 10 % between two speeds. Measured (psi = 90, LP, 2.5 cm deep): 0.859 / 0.910 / 1.041 N
+    # at 5 / 10 / 20 cm/s (3.2 cm deep: 1.135 / 1.207 / 1.382 N). The medium is quasi-static
+    # to 6 % up to 10 cm/s and rate-strengthening beyond (+14 % from 10 to 20 cm/s), which
+    # REPRODUCTION.md reports; this tests the slow pair at the tiny mode's depth.
+    slow = drag_once(bed, CFG, 90.0, speed=0.05)
+    fast = drag_once(bed, CFG, 90.0, speed=0.1)
     assert abs(slow.side_perp_N - fast.side_perp_N) / fast.side_perp_N < 0.10, (slow, fast)
 
 

@@ -68,3 +68,34 @@ def test_cli_figure_writes_png_and_csv_and_reuses_the_store(tmp_path, capsys):
     assert 0.10 < 1 - flat[1.5] / flat[1.0] < 0.20
     assert cli_main(args) == 0
     assert "(0 points computed" in capsys.readouterr().out and "0 points" not in first
+
+
+def test_dem_section_reads_the_dem_summary():
+    from sandfish.experiments import reproduction as rep
+
+    fit = {"c_s": 1.0, "c_f": 0.2, "c_l": -0.1, "gamma": 1.5}
+    pack = dict(grains=100, volume_fraction=0.605, depth_m=0.038, speed_m_s=0.1,
+                side=fit, cap=fit, side_r2=0.99, cap_r2=0.9, table_s3_side=fit,
+                table_s3_cap=fit, eta_rft=0.655, eta_rft_table_s3=0.655)
+    summary = {"mode": "user", "packings": {"lp": pack, "cp": dict(pack, eta_rft=0.7)},
+               "collisions": {"glass-3mm": dict(restitution=0.87, contact_time_s=2e-4,
+                                                max_overlap_over_radius=0.02),
+                              "plastic-6mm": dict(restitution=0.85, contact_time_s=8e-4,
+                                                  max_overlap_over_radius=0.04)},
+               "speed_check": [dict(depth_m=0.025, speed_m_s=v, side_perp_N=f)
+                               for v, f in ((0.05, 1.0), (0.1, 1.05), (0.2, 1.2))]}
+    lines = rep._Lines()
+    rep._dem_section(lines, summary)
+    verdict = {ln.quantity: ln.verdict for ln in lines}
+    assert verdict["restitution at 0.48 m/s, glass-3mm (table S1)"] == "yes"
+    assert verdict["restitution at 0.48 m/s, plastic-6mm (table S1)"] == "no"
+    assert verdict["eta at A/lambda 0.22 from the DEM-derived medium, LP"] == "yes"
+    assert verdict["eta at A/lambda 0.22 from the DEM-derived medium, CP"] == "no"
+    speed = [ln for ln in lines if ln.quantity.startswith("speed independence")]
+    assert speed[0].verdict == "no" and "14.3 % per doubling" in speed[0].note
+    # fits are scaled from the drag depth to the 7.6 cm reference: c_s 1.0 x 2
+    side = [ln for ln in lines if ln.quantity.startswith("eq. 20 side")][0]
+    assert side.ours.startswith("2/0.4/-0.2/1.5")
+    empty = rep._Lines()
+    rep._dem_section(empty, None)
+    assert all(ln.ours == NOT_YET for ln in empty)

@@ -112,7 +112,7 @@ class DragConfig:
 # volume 25 x 24 x 17 cm). "tiny" is for tests, "user" for a laptop, "paper" for a cluster.
 MODES: dict[str, DragConfig] = {
     "tiny": DragConfig(),
-    "user": DragConfig(depth=0.04, speed=0.2, travel=0.04, margin=0.02, fill_height=0.07,
+    "user": DragConfig(depth=0.04, speed=0.1, travel=0.04, margin=0.02, fill_height=0.07,
                        angles_deg=(0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0)),
     "paper": DragConfig(depth=media.REFERENCE_DEPTH_M, speed=0.1, travel=0.1, margin=0.05,
                         fill_height=0.17, angles_deg=tuple(float(a) for a in range(0, 91, 10))),

@@ -436,13 +436,85 @@ def _yaw_note(data) -> str:
             "the paper's large non-integer yaw; not explained further yet.")
 
 
-def _dem_section(L):
+def _fits_text(ours: dict, paper: dict, scale: float) -> str:
+    keys = ("c_s", "c_f", "c_l", "gamma")
+    mine = "/".join(f"{ours[k] * (1.0 if k == 'gamma' else scale):.3g}" for k in keys)
+    theirs = "/".join(f"{paper[k]:.3g}" for k in keys)
+    return mine, theirs
+
+
+def _dem_section(L, dem: dict | None):
+    """DEM targets from ``docs/dem/summary.json`` (``make reproduce-dem``)."""
     s = "DEM (s. 3, tables S1-S3)"
-    for quantity in ("contact law", "3 mm glass parameters", "6 mm plastic parameters",
-                     "overlap < 0.4 % of the radius", "rod-drag rods and validation (< 5 %)",
-                     "force fits (table S3)", "speed independence below 40 cm/s"):
-        L.info(s, quantity, "see paper-targets.md", "-", "sandfish.dem", "-",
-               "not measured by the sweeps: the DEM cross-check has its own tests")
+    model = "sandfish.dem"
+    if dem is None:
+        for quantity in ("restitution (table S1)", "LP / CP volume fractions", "force fits "
+                         "(table S3)", "eta from the DEM medium", "speed independence"):
+            L.info(s, quantity, "see paper-targets.md", NOT_YET, model, NOT_YET,
+                   "run `make reproduce-dem` (docs/dem/summary.json)")
+        return
+    for preset, c in dem["collisions"].items():
+        L.compare(s, f"restitution at 0.48 m/s, {preset} (table S1)", "0.88", 0.88, 0.02,
+                  c["restitution"], model,
+                  f"contact {c['contact_time_s'] * 1e3:.2f} ms, peak overlap "
+                  f"{c['max_overlap_over_radius'] * 100:.2f} % of r; 0.02 = the issue's "
+                  "tolerance")
+    packs = dem["packings"]
+    mode = dem["mode"]
+    for packing, target in (("lp", 0.60), ("cp", 0.62)):
+        p = packs[packing]
+        L.compare(s, f"volume fraction, {packing.upper()} bed ({mode} mode)", f"{target:.2f}",
+                  target, 0.005, p["volume_fraction"], model,
+                  f"{p['grains']} grains; poured with friction, settled (sandfish.dem.bed)",
+                  explain_miss="LP: restoring table S1's mu_pp = 0.10 after the pour lets the "
+                  "bed slump from 0.607 to 0.611; more preparation friction did not help.")
+    ref_depth = 0.076  # m, our assumed table S3 depth (sandfish.media.REFERENCE_DEPTH_M)
+    for packing in ("lp", "cp"):
+        p = packs[packing]
+        scale = ref_depth / p["depth_m"]
+        for face in ("side", "cap"):
+            mine, theirs = _fits_text(p[face], p[f"table_s3_{face}"], scale)
+            L.info(s, f"eq. 20 {face} C_S/C_F/C_L/gamma (N), {packing.upper()}",
+                   f"{theirs} (table S3)", mine, model, "-",
+                   f"ours refitted at {p['depth_m'] * 100:.1f} cm, {p['speed_m_s'] * 100:.0f} "
+                   f"cm/s, scaled linearly to 7.6 cm; R^2 {p[face + '_r2']:.3f}. Our bed is "
+                   f"{p['grains']} grains (the paper's ~350,000), so walls and the free surface "
+                   "sit closer to the rod."
+                   + (" The cap's fit is ill-conditioned (C_S and gamma trade off) when its "
+                      "force barely varies with psi." if face == "cap" else ""))
+    for packing, paper in (("lp", 0.66), ("cp", 0.59)):
+        p = packs[packing]
+        L.compare(s, f"eta at A/lambda 0.22 from the DEM-derived medium, {packing.upper()}",
+                  f"{paper:.2f}", paper, 0.01, p["eta_rft"], "RFT eq. 3.5 on the DEM medium",
+                  f"table S3 medium in the same RFT: {p['eta_rft_table_s3']:.3f}",
+                  explain_miss="eta depends only on the shape of the force laws (ratios), "
+                  "which our smaller, shallower beds change (see the fits).")
+    rows = dem["speed_check"]
+    for depth in sorted({r["depth_m"] for r in rows}):
+        by_v = {r["speed_m_s"]: r["side_perp_N"] for r in rows if r["depth_m"] == depth}
+        vs = sorted(by_v)
+        text = " / ".join(f"{by_v[v]:.3f}" for v in vs)
+        worst = max(abs(by_v[b] - by_v[a]) / by_v[a] for a, b in zip(vs, vs[1:], strict=False))
+        first = abs(by_v[vs[1]] - by_v[vs[0]]) / by_v[vs[0]]
+        L.info(s, f"speed independence: psi 90 side force at "
+               f"{'/'.join(f'{v * 100:g}' for v in vs)} cm/s, {depth * 100:.1f} cm deep (N)",
+               "independent below ~40 cm/s", text, model,
+               "yes" if worst < 0.10 else "no",
+               f"change {first * 100:.1f} % from {vs[0] * 100:g} to {vs[1] * 100:g} cm/s, at "
+               f"most {worst * 100:.1f} % per doubling: quasi-static up to ~10 cm/s, "
+               "rate-strengthening beyond. Not the friction regularisation (the tangential "
+               "spring has no rate scale) and not the normal damping (with G_n = 0 the rise "
+               "grew: 0.837 / 0.947 N at 5 / 10 cm/s, 2.5 cm); our reading, not verified: the "
+               "inertial-number rheology of a shallow bed (I = shear rate x d / sqrt(P / rho) "
+               "~0.02-0.1 here).")
+
+
+def _load_dem(path="docs/dem/summary.json") -> dict | None:
+    import json
+    from pathlib import Path
+
+    p = Path(path)
+    return json.loads(p.read_text()) if p.exists() else None
 
 
 def measure(data: dict[str, list[dict]], quick: bool) -> list[Line]:
@@ -452,7 +524,7 @@ def measure(data: dict[str, list[dict]], quick: bool) -> list[Line]:
     _rft_section(lines, data)
     _sandfish_section(lines, data)
     _robot_section(lines, data)
-    _dem_section(lines)
+    _dem_section(lines, _load_dem())
     return list(lines)
 
 

@@ -1,0 +1,117 @@
+"""The DEM part of the reproduction: restitution, beds, rod drags, eq. 20 refits, eta.
+
+``python -m sandfish.dem.reproduce [--quick] [--work out/dem] [--out docs/dem]`` (``make
+reproduce-dem``) runs, each step resumable from ``--work``:
+
+1. the table S1 collision for both presets;
+2. rod drags in the ``user`` mode (``tiny`` with ``--quick``) in LP and CP 3 mm glass;
+3. eq. 20 refits of both tables, stored as media (JSON), and the RFT wave efficiency at
+   A/lambda = 0.22 (flat head, as the paper's 0.66 / 0.59) with each;
+4. the speed check: the tiny LP bed, psi = 90, at 5 / 10 / 20 cm/s and two depths.
+
+It writes the tables and media into ``--out`` and a ``summary.json`` there, which
+``sandfish reproduce`` reads for the DEM section of REPRODUCTION.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from sandfish import rft
+from sandfish.dem.collide import collide
+from sandfish.dem.fit import fit_table, save_medium
+from sandfish.dem.presets import PRESETS
+from sandfish.dem.rod_drag import MODES, drag_once, prepare_bed, rod_drag
+from sandfish.io import write_json_atomic
+
+__all__ = ["reproduce_dem", "SPEEDS_M_S", "DEPTHS_M"]
+
+SPEEDS_M_S = (0.05, 0.1, 0.2)
+DEPTHS_M = (0.025, 0.032)
+A_OVER_LAMBDA = 0.22  # Ref: section 5.2, the animal's A/lambda and the paper's eta 0.66 / 0.59
+
+
+def _constants(fit) -> dict:
+    return {k: getattr(fit, k) for k in ("c_s", "c_f", "c_l", "gamma")}
+
+
+def _speed_check(work: Path, progress: bool) -> list[dict]:
+    """psi = 90 side force on the tiny LP bed at every speed and depth (cached as JSON)."""
+    import json
+
+    path = work / "speed.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    cfg = MODES["tiny"]
+    bed = prepare_bed(cfg, progress=progress)
+    rows = []
+    for depth in DEPTHS_M:
+        for speed in SPEEDS_M_S:
+            r = drag_once(bed, cfg, 90.0, depth=depth, speed=speed, progress=progress)
+            rows.append({"depth_m": depth, "speed_m_s": speed, "side_perp_N": r.side_perp_N,
+                         "side_perp_sem_N": r.side_perp_sem_N,
+                         "volume_fraction": bed.volume_fraction})
+    write_json_atomic(path, rows)
+    return rows
+
+
+def reproduce_dem(work: str | Path = "out/dem", out: str | Path = "docs/dem", *,
+                  quick: bool = False, progress: bool = True) -> dict:
+    """Run (or resume) every step; returns the summary also written to ``out/summary.json``."""
+    work, out = Path(work), Path(out)
+    work.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
+    mode = "tiny" if quick else "user"
+    summary: dict = {"mode": mode, "collisions": {}, "packings": {}}
+    for preset in PRESETS:
+        res = collide(preset, speed=0.48)
+        summary["collisions"][preset] = res.as_dict()
+    for packing in ("lp", "cp"):
+        cfg = dataclasses.replace(MODES[mode], packing=packing)
+        table = work / f"{mode}-{packing}.csv"
+        t0 = time.perf_counter()
+        _, meta = rod_drag(cfg, table, progress=progress)
+        outcome = fit_table(table, name=f"dem-glass-3mm-{packing}")
+        medium_path = save_medium(out / f"{mode}-{packing}-medium.json", outcome.medium)
+        shutil.copyfile(table, out / table.name)
+        ref = outcome.reference
+        summary["packings"][packing] = {
+            "grains": int(meta["grains"]), "volume_fraction": float(meta["volume_fraction"]),
+            "depth_m": float(meta["depth_m"]), "speed_m_s": float(meta["speed_m_s"]),
+            "wall_time_s": float(meta.get("wall_time_s", time.perf_counter() - t0)),
+            "side": _constants(outcome.medium.side), "cap": _constants(outcome.medium.cap),
+            "side_r2": outcome.side.r_squared, "cap_r2": outcome.cap.r_squared,
+            "table_s3_side": _constants(ref.side), "table_s3_cap": _constants(ref.cap),
+            "eta_rft": rft.wave_efficiency(A_OVER_LAMBDA, outcome.medium, head_drag=1.0),
+            "eta_rft_table_s3": rft.wave_efficiency(A_OVER_LAMBDA, ref, head_drag=1.0),
+            "medium_file": medium_path.name, "table_file": table.name,
+        }
+    summary["speed_check"] = _speed_check(work, progress)
+    write_json_atomic(out / "summary.json", summary)
+    return summary
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m sandfish.dem.reproduce")
+    parser.add_argument("--quick", action="store_true", help="tiny beds (minutes)")
+    parser.add_argument("--work", default="out/dem", help="resumable working folder")
+    parser.add_argument("--out", default="docs/dem", help="tables, media and summary.json")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    s = reproduce_dem(args.work, args.out, quick=args.quick, progress=not args.quiet)
+    for packing, p in s["packings"].items():
+        print(f"{packing}: {p['grains']} grains, phi {p['volume_fraction']:.3f}, "
+              f"eta(0.22) {p['eta_rft']:.3f} (table S3 {p['eta_rft_table_s3']:.3f}), "
+              f"{p['wall_time_s']:.0f} s")
+    print(f"DEM reproduction: {time.perf_counter() - t0:.0f} s -> {args.out}/summary.json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
