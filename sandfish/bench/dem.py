@@ -94,5 +94,13 @@ def run(quick: bool) -> list[Row]:
             Row("dem", f"ratio ours({max_threads} threads) / LIGGGHTS(2 ranks), {law}",
                 best["ours-n"] / best["lig-2"], "x", "goal >= 1" if goal else ""),
         ]
+    system.set_tangential("history")
+    system.step(1)
+    pairs = len(system.nidx)
+    # run()'s scratch: acc, own (6 x N), disp2, ref (3 x N), rstart; pf (6 x pairs), hit_q, rq
+    scratch = (48 + 48 + 8 + 24 + 8) * system.n + (48 + 1 + 8) * pairs
+    rows.append(Row("dem", "memory per grain: arrays + stepping scratch",
+                    (system.state_nbytes() + scratch) / system.n, "bytes",
+                    f"{pairs / system.n:.2f} listed pairs per grain; linear in N"))
     numba.set_num_threads(max_threads)
     return rows

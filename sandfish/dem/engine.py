@@ -326,6 +326,12 @@ class DemSystem:
         """Per particle, its largest overlap (m) with any grain, wall or the intruder."""
         return self._contact_state()[1]
 
+    def state_nbytes(self) -> int:
+        """Bytes held by the system's arrays (grain state, neighbour list, contact history);
+        the stepping kernel adds 136 bytes per grain and 57 per listed pair of scratch while it
+        runs."""
+        return int(sum(getattr(self, name).nbytes for name in self._ARRAYS))
+
     def kinetic_energy_per_grain(self) -> float:
         mobile = self.inv_m > 0
         return 0.5 * float(np.sum(self.mass[mobile, None] * self.vel[mobile] ** 2)) / max(
@@ -339,7 +345,7 @@ class DemSystem:
         """Write a checkpoint (npz, atomically); ``meta`` values must be numbers or strings."""
         scalars = dict(time=self.time, steps=self.steps, dt=self.dt, k=self.k, gn=self.gn,
                        gt=self.gt, kt=self.kt, mu_pp=self.mu_pp, mu_wall=self.mu_wall,
-                       mu_bp=self.mu_bp,
+                       mu_bp=self.mu_bp, friction=self.friction,
                        intruder_time=self.intruder_time, forces_valid=self._forces_valid)
         arrays = {name: getattr(self, name) for name in self._ARRAYS}
         extra = {"box_lo": np.asarray(self.box.lo), "box_hi": np.asarray(self.box.hi),
@@ -373,6 +379,7 @@ class DemSystem:
         for name in ("time", "k", "gn", "gt", "kt", "mu_pp", "mu_wall", "mu_bp", "intruder_time"):
             setattr(sys_, name, float(data[f"s_{name}"]))
         sys_.steps = int(data["s_steps"])
+        sys_.friction = bool(data["s_friction"])
         if "rod_shape" in data:
             sys_.intruder = Intruder(str(data["rod_shape"]), tuple(data["rod_half"]),
                                      tuple(data["rod_center"]), float(data["rod_yaw"]),
