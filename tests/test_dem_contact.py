@@ -19,11 +19,14 @@ DELTA = 5e-6  # m, a typical bed overlap (0.3 % of the radius)
 DT = PRESET.dt
 MU = PRESET.grains.mu_bp
 F_N = K * DELTA**1.5  # no normal damping below: v_n = 0
+# The presets run the spring without tangential damping (DemPreset.spring_damping = 0); a
+# nonzero value here exercises the damping's place in the Coulomb cap.
+G_T = 15.0  # kg m^-1/2 s^-1
 
 
 def _shear(history: bool, slip_speeds, s=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0)):
     """Tangential force F_x at each step of the slip-velocity sequence ``slip_speeds`` (m/s)."""
-    g_t = PRESET.spring_damping if history else PRESET.tangential_damping
+    g_t = G_T if history else PRESET.tangential_damping
     law = (K, 0.0, g_t, K_T if history else 0.0, MU, DT)
     sx, sy, sz = s
     out = []
@@ -43,16 +46,17 @@ def test_spring_sticks_then_slides_at_mu_fn():
     sd = math.sqrt(DELTA)
     # sticking: spring on the accumulated slip plus its damping, both against the slip
     for n in (1, 10, 100):
-        expect = -(K_T * sd * v * DT * n + PRESET.spring_damping * sd * v)
+        expect = -(K_T * sd * v * DT * n + G_T * sd * v)
         assert f[n - 1] == pytest.approx(expect, rel=1e-9)
-    # sliding: exactly Coulomb, and the spring is held at the cap
+    # sliding: exactly Coulomb, spring and damping together; the spring holds the rest
     assert f[-1] == pytest.approx(-MU * F_N, rel=1e-12)
-    assert K_T * sd * abs(s[0]) == pytest.approx(MU * F_N, rel=1e-12)
+    assert K_T * sd * s[0] == pytest.approx(MU * F_N - G_T * sd * v, rel=1e-12)
     # reversing the slip unloads the spring elastically first (hysteresis): one step back
-    # changes the force by the spring increment, not a jump to +mu F_n
+    # changes the force by the spring increment and the damping's reversal, not a jump to
+    # +mu F_n
     back, _ = _shear(True, [-v], s=s)
-    assert back[0] == pytest.approx(-MU * F_N + K_T * sd * v * DT
-                                    + PRESET.spring_damping * sd * v, rel=1e-9)
+    assert back[0] == pytest.approx(-MU * F_N + K_T * sd * v * DT + 2 * G_T * sd * v,
+                                    rel=1e-9)
 
 
 def test_static_friction_does_not_depend_on_slip_speed():

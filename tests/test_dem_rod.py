@@ -13,7 +13,14 @@ import numpy as np
 import pytest
 
 from sandfish.cli import main as cli_main
-from sandfish.dem.rod_drag import MODES, drag_once, prepare_bed, read_csv, write_csv
+from sandfish.dem.rod_drag import (
+    MODES,
+    drag_once,
+    drag_setup,
+    prepare_bed,
+    read_csv,
+    write_csv,
+)
 
 CFG = MODES["tiny"]
 
@@ -53,14 +60,17 @@ def test_closely_packed_bed_is_denser():
     assert cp.volume_fraction > prepare_bed(CFG).volume_fraction + 0.003
 
 
-def test_force_speed_independent(bed):
+def test_force_speed_independent():
     # Paper section 5.1: granular drag is speed independent below ~40 cm/s; the issue asks for
-    # 10 % between two speeds. Measured (psi = 90, LP, 2.5 cm deep): 0.859 / 0.910 / 1.041 N
-    # at 5 / 10 / 20 cm/s (3.2 cm deep: 1.135 / 1.207 / 1.382 N). The medium is quasi-static
-    # to 6 % up to 10 cm/s and rate-strengthening beyond (+14 % from 10 to 20 cm/s), which
-    # REPRODUCTION.md reports; this tests the slow pair at the tiny mode's depth.
-    slow = drag_once(bed, CFG, 90.0, speed=0.05)
-    fast = drag_once(bed, CFG, 90.0, speed=0.1)
+    # 10 % between two speeds. Measured, psi = 90, LP: in the user-mode bed (23,228 grains,
+    # 4 cm deep, 2 cm from the walls) 1.537 / 1.634 / 1.840 N at 5 / 10 / 20 cm/s: +6.3 %, then
+    # +12.6 % (rate-strengthening beyond 10 cm/s, reported in REPRODUCTION.md). The tiny beds
+    # of the other tests rise 12-16 % from 5 to 10 cm/s (3 seeds): too small and shallow for
+    # this check, so it pays for the user bed (~4 min on 2 cores).
+    cfg = MODES["user"]
+    user_bed = prepare_bed(cfg)
+    slow = drag_once(user_bed, cfg, 90.0, speed=0.05)
+    fast = drag_once(user_bed, cfg, 90.0, speed=0.1)
     assert abs(slow.side_perp_N - fast.side_perp_N) / fast.side_perp_N < 0.10, (slow, fast)
 
 
@@ -89,14 +99,19 @@ def test_perpendicular_force_rises_to_maximum_at_90(drags):
     assert drags[0.0].side_par_N > drags[90.0].side_par_N
 
 
-def test_cli_rod_drag_resume_fit_and_rft(tmp_path, bed, drags):
+def test_cli_rod_drag_resume_fit_and_rft(tmp_path, bed, drags, capsys):
     out = tmp_path / "tiny.csv"
     bed.system.save(tmp_path / "tiny.csv.bed.npz", packing=bed.packing,
                     volume_fraction=bed.volume_fraction, surface_z=bed.surface_z,
                     settle_time=bed.settle_time)
-    write_csv(out, list(drags.values()), {"preset": "glass-3mm", "packing": "lp"})
-    assert cli_main(["dem", "rod-drag", "--mode", "tiny", "--angles", "0", "30", "45", "90",
-                     "--quiet", "--out", str(out)]) == 0
+    args = ["dem", "rod-drag", "--mode", "tiny", "--angles", "0", "30", "45", "90", "--quiet",
+            "--out", str(out)]
+    # a table computed with another speed is never mixed into this one
+    write_csv(out, list(drags.values()), {**drag_setup(CFG), "speed_m_s": "0.05"})
+    assert cli_main(args) == 2
+    assert "was written with speed_m_s = '0.05'" in capsys.readouterr().err
+    write_csv(out, list(drags.values()), drag_setup(CFG))
+    assert cli_main(args) == 0
     rows, meta = read_csv(out)
     assert [r.psi_deg for r in rows] == [0.0, 30.0, 45.0, 90.0]
     # resumed, not recomputed (the CSV keeps 6 significant digits)

@@ -9,7 +9,7 @@ Modules: ``kernels`` (numba: neighbour lists, contact forces, integration), ``en
 (:class:`DemSystem`, :class:`Box`, :class:`Intruder`, checkpoints), ``presets`` (table S1 grains
 + DEM numerics), ``collide`` (table S1 restitution experiment), ``bed`` (pouring, volume
 fraction), ``rod_drag`` (drag protocol, CSV), ``fit`` (eq. 20 refit, Medium JSON), ``liggghts``
-(decks for LIGGGHTS, read-back).
+(decks for LIGGGHTS, read-back), ``reproduce`` (the DEM part of REPRODUCTION.md).
 """
 
 import numba as _numba

@@ -182,9 +182,17 @@ class DemSystem:
         return None if self.intruder is None else self._rod_args()[2]
 
     def set_intruder(self, intruder: Intruder | None):
+        """Place (or remove) the intruder. The grains' contact history on it is kept when only
+        its velocity changes (same shape, size, yaw and current centre), cleared otherwise."""
+        old = self.intruder
+        same_body = (old is not None and intruder is not None
+                     and dataclasses.replace(old, velocity=intruder.velocity,
+                                             center=intruder.center) == intruder
+                     and np.array_equal(self.intruder_center(), np.asarray(intruder.center)))
+        if not same_body:
+            self.shear_rod[:] = 0.0
         self.intruder = intruder
         self.intruder_time = 0.0
-        self.shear_rod[:] = 0.0
         self._forces_valid = False
 
     def overlaps_intruder(self) -> np.ndarray:

@@ -16,10 +16,12 @@ Coulomb's law needs a regularisation where the slip vanishes; two are offered (`
 * ``history=True`` (the default of :class:`sandfish.dem.engine.DemSystem`): a tangential spring
   (Cundall and Strack 1979). Each contact keeps its elastic tangential displacement ``s``,
   advanced by ``v_t dt`` and kept in the tangent plane; ``F_t = -K_t delta^(1/2) s -
-  G_t delta^(1/2) v_t`` while that stays below ``mu F_n``; beyond, the contact slides with
-  ``|F_t| = mu F_n`` and ``s`` is cut back to ``|K_t delta^(1/2) s| = mu F_n``. Static friction
-  holds without any slip-speed scale, so the drag does not depend on the rod's speed through
-  the regularisation. This is LIGGGHTS's ``tangential history`` with ``hertz/stiffness``.
+  G_t delta^(1/2) v_t`` while that stays within ``mu F_n``; beyond, the contact slides with
+  ``|F_t| = mu F_n`` (spring and damping together, as LAMMPS's ``gran/hooke/history``) and ``s``
+  keeps the part of it the damping leaves. Static friction holds without a slip-speed scale.
+  LIGGGHTS's ``tangential history`` differs only at the stick-slip transition: it caps the
+  spring alone and adds the damping uncapped while sticking (|F_t| up to ~1.6 mu F_n measured
+  at bed overlaps and cm/s slip).
 * ``history=False``: no tangential state; ``|F_t| = min(mu F_n, G_t delta^(1/2) |v_t|)``: a
   viscous branch below the slip speed ``mu F_n / (G_t delta^(1/2))``. This is LIGGGHTS's
   ``tangential no_history`` (the issue's benchmark law); it creeps under static load.
@@ -207,24 +209,23 @@ def _contact(nx, ny, nz, delta, vrx, vry, vrz, law, history, sx, sy, sz):
         sy -= sn * ny
         sz -= sn * nz
         kts = kt * sd
-        ftx = -kts * sx
-        fty = -kts * sy
-        ftz = -kts * sz
-        f_spring = kts * math.sqrt(sx * sx + sy * sy + sz * sz)
+        gts = gt * sd
+        ftx = -kts * sx - gts * vtx
+        fty = -kts * sy - gts * vty
+        ftz = -kts * sz - gts * vtz
+        f_trial = math.sqrt(ftx * ftx + fty * fty + ftz * ftz)
         f_max = mu * fn
-        if f_spring > f_max:
-            ratio = f_max / f_spring
+        if f_trial > f_max:
+            # slide: the whole tangential force (spring and damping) at mu F_n; the spring
+            # keeps what the damping leaves of it
+            ratio = f_max / f_trial
             ftx *= ratio
             fty *= ratio
             ftz *= ratio
-            sx = -ftx / kts
-            sy = -fty / kts
-            sz = -ftz / kts
-        else:
-            gts = gt * sd
-            ftx -= gts * vtx
-            fty -= gts * vty
-            ftz -= gts * vtz
+            if kts > 0.0:
+                sx = -(ftx + gts * vtx) / kts
+                sy = -(fty + gts * vty) / kts
+                sz = -(ftz + gts * vtz) / kts
     else:
         vt = math.sqrt(vtx * vtx + vty * vty + vtz * vtz)
         s = 0.0

@@ -31,9 +31,12 @@ class DemPreset:
         friction reaches mu F_n at slip speeds of ~1 cm/s. Even so the drag then depends on the
         drag speed (~12 % per doubling measured at 5-20 cm/s): slowly slipping contacts carry
         less than mu F_n.
-      spring_damping: G_t (kg m^-1/2 s^-1) of the ``history`` friction, damping the tangential
-        spring while a contact sticks. We take table S1's G_n (the paper gives no tangential
-        value).
+      spring_damping: G_t (kg m^-1/2 s^-1) of the ``history`` friction, a viscous term added to
+        the tangential spring. Zero: the paper gives none, and with table S1's G_n in its place
+        the damping alone reaches mu F_n at ~6 cm/s of slip (bed overlaps), a rate scale of the
+        kind the spring is there to remove (psi = 90 drag at 5 / 10 / 20 cm/s: 0.837 / 0.938 /
+        1.125 N with it, 0.863 / 0.930 / 1.068 N without). Normal damping and sliding still
+        dissipate (Silbert et al. 2001 also run without tangential damping).
       tangential_stiffness_ratio: K_t / (3/2 k) of the ``history`` friction: the tangential
         spring K_t delta^(1/2) as a fraction of the normal contact stiffness dF_n/d delta =
         (3/2) k delta^(1/2). 2/7 (Silbert et al. 2001, Phys. Rev. E 64, 051302) makes the
@@ -74,7 +77,7 @@ PRESETS: dict[str, DemPreset] = {
         grains=GRAINS["glass-3mm"],
         dt=2e-5,
         tangential_damping=250.0,
-        spring_damping=GRAINS["glass-3mm"].damping,
+        spring_damping=0.0,
         skin=0.3e-3,
         prep={"lp": (1.0, 0.0), "cp": (0.15, 0.0)},
     ),
@@ -82,7 +85,7 @@ PRESETS: dict[str, DemPreset] = {
         grains=GRAINS["plastic-6mm"],
         dt=7e-5,
         tangential_damping=100.0,
-        spring_damping=GRAINS["plastic-6mm"].damping,
+        spring_damping=0.0,
         skin=0.6e-3,
         prep={"lp": (1.0, 0.0), "cp": (0.15, 0.0)},
     ),

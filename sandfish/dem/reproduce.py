@@ -7,7 +7,7 @@ reproduce-dem``) runs, each step resumable from ``--work``:
 2. rod drags in the ``user`` mode (``tiny`` with ``--quick``) in LP and CP 3 mm glass;
 3. eq. 20 refits of both tables, stored as media (JSON), and the RFT wave efficiency at
    A/lambda = 0.22 (flat head, as the paper's 0.66 / 0.59) with each;
-4. the speed check: the tiny LP bed, psi = 90, at 5 / 10 / 20 cm/s and two depths.
+4. the speed check: the mode's LP bed, psi = 90, at 5 / 10 / 20 cm/s.
 
 It writes the tables and media into ``--out`` and a ``summary.json`` there, which
 ``sandfish reproduce`` reads for the DEM section of REPRODUCTION.md.
@@ -26,13 +26,12 @@ from sandfish import rft
 from sandfish.dem.collide import collide
 from sandfish.dem.fit import fit_table, save_medium
 from sandfish.dem.presets import PRESETS
-from sandfish.dem.rod_drag import MODES, drag_once, prepare_bed, rod_drag
+from sandfish.dem.rod_drag import CONTACT_VERSION, MODES, drag_once, prepare_bed, rod_drag
 from sandfish.io import write_json_atomic
 
-__all__ = ["reproduce_dem", "SPEEDS_M_S", "DEPTHS_M"]
+__all__ = ["reproduce_dem", "SPEEDS_M_S"]
 
 SPEEDS_M_S = (0.05, 0.1, 0.2)
-DEPTHS_M = (0.025, 0.032)
 A_OVER_LAMBDA = 0.22  # Ref: section 5.2, the animal's A/lambda and the paper's eta 0.66 / 0.59
 
 
@@ -40,23 +39,24 @@ def _constants(fit) -> dict:
     return {k: getattr(fit, k) for k in ("c_s", "c_f", "c_l", "gamma")}
 
 
-def _speed_check(work: Path, progress: bool) -> list[dict]:
-    """psi = 90 side force on the tiny LP bed at every speed and depth (cached as JSON)."""
+def _speed_check(work: Path, mode: str, progress: bool) -> list[dict]:
+    """psi = 90 side force on the mode's LP bed at every speed (cached as JSON)."""
     import json
 
-    path = work / "speed.json"
+    cfg = MODES[mode]
+    path = work / f"speed-{mode}.json"
     if path.exists():
-        return json.loads(path.read_text())
-    cfg = MODES["tiny"]
+        cached = json.loads(path.read_text())
+        if cached.get("contact") == CONTACT_VERSION:
+            return cached["rows"]
     bed = prepare_bed(cfg, progress=progress)
     rows = []
-    for depth in DEPTHS_M:
-        for speed in SPEEDS_M_S:
-            r = drag_once(bed, cfg, 90.0, depth=depth, speed=speed, progress=progress)
-            rows.append({"depth_m": depth, "speed_m_s": speed, "side_perp_N": r.side_perp_N,
-                         "side_perp_sem_N": r.side_perp_sem_N,
-                         "volume_fraction": bed.volume_fraction})
-    write_json_atomic(path, rows)
+    for speed in SPEEDS_M_S:
+        r = drag_once(bed, cfg, 90.0, speed=speed, progress=progress)
+        rows.append({"depth_m": cfg.depth, "speed_m_s": speed, "side_perp_N": r.side_perp_N,
+                     "side_perp_sem_N": r.side_perp_sem_N, "grains": bed.system.n,
+                     "volume_fraction": bed.volume_fraction})
+    write_json_atomic(path, {"contact": CONTACT_VERSION, "rows": rows})
     return rows
 
 
@@ -91,7 +91,7 @@ def reproduce_dem(work: str | Path = "out/dem", out: str | Path = "docs/dem", *,
             "eta_rft_table_s3": rft.wave_efficiency(A_OVER_LAMBDA, ref, head_drag=1.0),
             "medium_file": medium_path.name, "table_file": table.name,
         }
-    summary["speed_check"] = _speed_check(work, progress)
+    summary["speed_check"] = _speed_check(work, mode, progress)
     write_json_atomic(out / "summary.json", summary)
     return summary
 

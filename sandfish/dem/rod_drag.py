@@ -37,8 +37,12 @@ from sandfish.dem.presets import get_preset
 from sandfish.io import write_text_atomic
 
 __all__ = ["DragConfig", "DragResult", "MODES", "drag_once", "rod_drag", "prepare_bed",
-           "insert_rod", "result_from_series", "relax_and_travel_steps",
+           "insert_rod", "result_from_series", "relax_and_travel_steps", "drag_setup",
            "write_csv", "read_csv", "CSV_COLUMNS"]
+
+# Written into every table and compared on resume: bump it when the contact law changes, so that
+# rows from another law are never mixed into a table.
+CONTACT_VERSION = "eq3.6+tangential-spring-v2"
 
 CSV_COLUMNS = ("psi_deg", "depth_m", "speed_m_s", "side_perp_N", "side_par_N", "cap_perp_N",
                "cap_par_N", "side_lift_N", "cap_lift_N", "side_perp_sem_N", "side_par_sem_N",
@@ -252,6 +256,16 @@ def read_csv(path: str | os.PathLike) -> tuple[list[DragResult], dict]:
     return rows, meta
 
 
+def drag_setup(cfg: DragConfig) -> dict[str, str]:
+    """What a rod-drag table was computed with (its CSV header); a resumed table must match."""
+    return {"preset": cfg.preset, "packing": cfg.packing, "shape": cfg.shape,
+            "footprint_m": "x".join(f"{v:.4g}" for v in cfg.footprint),
+            "fill_height_m": str(cfg.fill_height), "seed": str(cfg.seed),
+            "depth_m": str(cfg.depth), "speed_m_s": str(cfg.speed), "travel_m": str(cfg.travel),
+            "rod_m": f"{cfg.rod.width}x{cfg.rod.height}x{cfg.rod.length}",
+            "contact": CONTACT_VERSION}
+
+
 def rod_drag(cfg: DragConfig, out: str | os.PathLike, *, progress: bool = True,
              resume: bool = True) -> tuple[list[DragResult], dict]:
     """Prepare the bed, drag the rod at every angle of ``cfg``, write the CSV to ``out``.
@@ -262,9 +276,14 @@ def rod_drag(cfg: DragConfig, out: str | os.PathLike, *, progress: bool = True,
     out = Path(out)
     t0 = time.perf_counter()
     bed_path = out.with_name(out.name + ".bed.npz")
+    setup = drag_setup(cfg)
     done: dict[float, DragResult] = {}
     if resume and out.exists():
-        rows, meta = read_csv(out)
+        rows, old = read_csv(out)
+        for key, value in setup.items():
+            if old.get(key) != value:
+                raise ValueError(f"{out} was written with {key} = {old.get(key)!r}, this run "
+                                 f"has {value!r}: pass another out (or resume=False)")
         done = {r.psi_deg: r for r in rows}
     if resume and bed_path.exists():
         system, m = DemSystem.load(bed_path)
@@ -274,12 +293,8 @@ def rod_drag(cfg: DragConfig, out: str | os.PathLike, *, progress: bool = True,
         bed = prepare_bed(cfg, progress=progress)
         bed.system.save(bed_path, packing=bed.packing, volume_fraction=bed.volume_fraction,
                         surface_z=bed.surface_z, settle_time=bed.settle_time)
-    meta = {"preset": cfg.preset, "packing": cfg.packing, "shape": cfg.shape,
-            "grains": bed.system.n, "volume_fraction": f"{bed.volume_fraction:.4f}",
-            "surface_z_m": f"{bed.surface_z:.5f}", "footprint_m": "x".join(
-                f"{v:.4g}" for v in cfg.footprint), "fill_height_m": cfg.fill_height,
-            "depth_m": cfg.depth, "speed_m_s": cfg.speed, "travel_m": cfg.travel,
-            "dt_s": bed.system.dt, "rod_m": f"{cfg.rod.width}x{cfg.rod.height}x{cfg.rod.length}",
+    meta = {**setup, "grains": bed.system.n, "volume_fraction": f"{bed.volume_fraction:.4f}",
+            "surface_z_m": f"{bed.surface_z:.5f}", "dt_s": bed.system.dt,
             "engine": "sandfish.dem"}
     results = [done[a] for a in cfg.angles_deg if a in done]
     todo = [a for a in cfg.angles_deg if a not in done]
