@@ -28,11 +28,12 @@ def test_liggghts_collision_matches_ours(tmp_path, preset):
     assert loop_time(log)[-1][2] == steps
     pos, vel = read_final_state(tmp_path)
     ours.step(steps)
-    # Same equations, same integrator. Normal motion: the dump's 6 significant digits are the
-    # tolerance. Tangential: LIGGGHTS takes the lever arm of friction as r - delta/2 where we
-    # take r, a difference of order delta/r (2-4 % peak overlap here). At this glancing impact
-    # the friction stays on its viscous branch, where the tangential impulse follows the slip
-    # (and so the lever arm) closely: 6 % there (measured: 0.2 % glass, 5 % plastic).
+    # Same equations, same integrator (the tangential spring of both engines: with no
+    # tangential damping our Coulomb cap and LIGGGHTS's coincide). Normal motion: the dump's 6
+    # significant digits are the tolerance. Tangential: LIGGGHTS takes the lever arm of
+    # friction as r - delta/2 where we take r, a difference of order delta/r (2-4 % peak
+    # overlap here), and the spring carries it into the rebound: 6 % (measured: 1.8 % glass,
+    # 3.6 % plastic).
     np.testing.assert_allclose(vel[1, 2], ours.vel[1, 2], rtol=1e-5)
     np.testing.assert_allclose(pos[1, 2], ours.pos[1, 2], rtol=1e-5)
     np.testing.assert_allclose(vel[1, 0], ours.vel[1, 0], rtol=6e-2)

@@ -19,9 +19,9 @@ Coulomb's law needs a regularisation where the slip vanishes; two are offered (`
   G_t delta^(1/2) v_t`` while that stays within ``mu F_n``; beyond, the contact slides with
   ``|F_t| = mu F_n`` (spring and damping together, as LAMMPS's ``gran/hooke/history``) and ``s``
   keeps the part of it the damping leaves. Static friction holds without a slip-speed scale.
-  LIGGGHTS's ``tangential history`` differs only at the stick-slip transition: it caps the
-  spring alone and adds the damping uncapped while sticking (|F_t| up to ~1.6 mu F_n measured
-  at bed overlaps and cm/s slip).
+  LIGGGHTS's ``tangential history`` caps the spring alone and adds the damping uncapped while
+  sticking (|F_t| up to ~1.6 mu F_n at bed overlaps and cm/s slip); with the presets' G_t = 0
+  the two are the same law.
 * ``history=False``: no tangential state; ``|F_t| = min(mu F_n, G_t delta^(1/2) |v_t|)``: a
   viscous branch below the slip speed ``mu F_n / (G_t delta^(1/2))``. This is LIGGGHTS's
   ``tangential no_history`` (the issue's benchmark law); it creeps under static load.
