@@ -92,7 +92,8 @@ def test_dem_section_reads_the_dem_summary():
     assert verdict["eta at A/lambda 0.22 from the DEM-derived medium, LP"] == "yes"
     assert verdict["eta at A/lambda 0.22 from the DEM-derived medium, CP"] == "no"
     speed = [ln for ln in lines if ln.quantity.startswith("speed independence")]
-    assert speed[0].verdict == "yes" and "then 14.3 % per doubling" in speed[0].note
+    # the paper's claim covers every measured speed (to 40 cm/s): one 14 % step fails it
+    assert speed[0].verdict == "no" and "then 14.3 % per doubling" in speed[0].note
     # fits are scaled from the drag depth to the 7.6 cm reference: c_s 1.0 x 2
     side = [ln for ln in lines if ln.quantity.startswith("eq. 20 side")][0]
     assert side.ours.startswith("2/0.4/-0.2/1.5")

@@ -31,7 +31,7 @@ CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "sandfi
 def _bed(quick: bool) -> DemSystem:
     """The settled benchmark bed, poured once and cached (pouring costs ~3e8 particle-steps)."""
     height = 0.02 if quick else 0.0395
-    path = CACHE / f"bench-bed-v2-glass-3mm-{height:g}.npz"
+    path = CACHE / f"bench-bed-v3-glass-3mm-{height:g}.npz"
     if path.exists():
         s, _ = DemSystem.load(path)
     else:

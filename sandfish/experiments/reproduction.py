@@ -481,7 +481,7 @@ def _dem_section(L, dem: dict | None):
                    f"{p['grains']} grains (the paper's ~350,000), so walls and the free surface "
                    "sit closer to the rod."
                    + (" The cap's fit is ill-conditioned (C_S and gamma trade off) when its "
-                      "force barely varies with psi." if face == "cap" else ""))
+                      "force barely varies with psi." if p[face]["gamma"] < 0.05 else ""))
     for packing, paper in (("lp", 0.66), ("cp", 0.59)):
         p = packs[packing]
         L.compare(s, f"eta at A/lambda 0.22 from the DEM-derived medium, {packing.upper()}",
@@ -499,9 +499,9 @@ def _dem_section(L, dem: dict | None):
         L.info(s, f"speed independence: psi 90 side force at "
                f"{'/'.join(f'{v * 100:g}' for v in vs)} cm/s, {depth * 100:.1f} cm deep (N)",
                "independent below ~40 cm/s", text, model,
-               "yes" if rises[0] < 0.10 else "no",
+               "yes" if max(rises) < 0.10 else "no",
                f"{grains} grains ({mode} bed). Rise {rises[0] * 100:.1f} % from "
-               f"{vs[0] * 100:g} to {vs[1] * 100:g} cm/s (the issue's bound: 10 %), then "
+               f"{vs[0] * 100:g} to {vs[1] * 100:g} cm/s (the issue asks for 10 %), then "
                f"{max(rises[1:] or [0.0]) * 100:.1f} % per doubling: quasi-static up to "
                "~10 cm/s, rate-strengthening beyond. The tiny test beds (8,400 grains, 2.5 cm "
                "deep) rise 12-16 % from 5 to 10 cm/s (3 seeds), so size and depth matter; the "
