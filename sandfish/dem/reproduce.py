@@ -32,7 +32,8 @@ from sandfish.io import write_json_atomic
 __all__ = ["reproduce_dem", "SPEEDS_M_S"]
 
 SPEEDS_M_S = (0.05, 0.1, 0.2)
-A_OVER_LAMBDA = 0.22  # Ref: section 5.2, the animal's A/lambda and the paper's eta 0.66 / 0.59
+# Ref: paper-targets.md, RFT eta at A/lambda = 0.22, flat head: 0.66 (3 mm LP), 0.59 (CP)
+A_OVER_LAMBDA = 0.22
 
 
 def _constants(fit) -> dict:
