@@ -24,8 +24,8 @@ RFT_SWEEP = {"name": "rft-small", "seed": 7,
              "grid": {"head_drag": [1.0, 0.3], "a_over_lambda": [0.1, 0.2, 0.3]}}
 # Two cheap inertia-free points (a quarter cycle, coarse steps): real root solves and fits.
 IF_SWEEP = {"name": "if-small", "seed": 7,
-            "base": {"kind": "inertia_free", "body": "sandfish", "cycles": 0.25,
-                     "steps_per_cycle": 32, "n_segments": 12},
+            "base": {"kind": "inertia_free", "body": "sandfish", "cycles": 0.5,
+                     "steps_per_cycle": 24, "n_segments": 12},
             "grid": {"shape": ["tapered", "uniform"]}}
 
 
@@ -136,7 +136,7 @@ def test_bad_configs_are_rejected_naming_the_key(tmp_path, monkeypatch, change, 
 
 
 def test_inertia_free_ranges_are_checked_at_the_boundary():
-    with pytest.raises(ValueError, match=r"grid.xi\[0\] must be a number in \(0, 3\]"):
+    with pytest.raises(ValueError, match=r"grid.xi\[0\] must be a number in \[0.1, 3\]"):
         config_from_dict({"base": {"kind": "inertia_free"}, "grid": {"xi": [0.0]}})
     with pytest.raises(ValueError, match="base.n_segments must be an integer"):
         config_from_dict({"base": {"kind": "inertia_free", "n_segments": 7.5}})

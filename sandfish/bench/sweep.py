@@ -21,14 +21,13 @@ __all__ = ["run", "speedup"]
 def _sweep(points: int) -> dict:
     a = [round(0.1 + 0.3 * i / max(points - 1, 1), 4) for i in range(points)]
     return {"name": "bench-sweep", "base": {"kind": "inertia_free", "body": "sandfish",
-                                            "cycles": 1.0, "steps_per_cycle": 100},
+                                            "cycles": 1.0, "steps_per_cycle": 96},
             "grid": {"a_over_lambda": a}}
 
 
 def _warm_up() -> float:
     """Import what a point needs and hold the worker briefly (so every worker gets one)."""
-    import sandfish.experiments.bodies  # noqa: F401
-    import sandfish.inertia_free  # noqa: F401
+    import sandfish.swim  # noqa: F401
 
     time.sleep(0.5)
     return time.perf_counter()

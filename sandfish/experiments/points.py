@@ -3,10 +3,13 @@
 Three kinds are registered:
 
 * ``rft``: :func:`sandfish.rft.solve` (eq. 3.5; xi = 1, no recoil). Milliseconds.
-* ``inertia_free``: :func:`sandfish.inertia_free.swim` on the segment chains of
-  :mod:`sandfish.experiments.bodies` (RFT forces on every segment, zero net force and torque at
-  every instant: lateral recoil and yaw included unless ``recoil = false``). About a second.
+* ``inertia_free``: :func:`sandfish.swim.simulate_inertia_free` (RFT forces on every segment,
+  zero net force and torque at every instant: lateral recoil and yaw included unless
+  ``recoil = false``). A few seconds.
 * ``simulate``: :func:`sandfish.swim.simulate`, the MuJoCo swimmer, imported when a point runs.
+
+Both swimming kinds take a :class:`sandfish.scenario.Scenario`'s fields, with its bounds and
+body defaults, and are checked by building that Scenario before any point runs.
 
 :func:`evaluate` is the function the executors run; it takes and returns plain data (picklable,
 JSON-able), so it runs the same in this process, a process pool or a Dask worker.
@@ -23,17 +26,14 @@ from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 
-import numpy as np
-
 from sandfish.experiments.params import Param
 from sandfish.media import medium_names
+from sandfish.scenario import FIELDS, Scenario, body_defaults
 
 __all__ = ["Kind", "KINDS", "get_kind", "evaluate", "kind_available", "code_fingerprint",
            "UnsupportedParameter"]
 
 _MEDIA = tuple(medium_names())
-_BODIES = ("sandfish", "robot")
-_SHAPES = ("tapered", "uniform")
 
 
 class UnsupportedParameter(ValueError):
@@ -81,143 +81,83 @@ def _run_rft(p: dict, seed: int) -> dict:
     return res.as_dict()
 
 
-# --- inertia_free ---------------------------------------------------------------------------
+# --- inertia_free and simulate: a sandfish.scenario.Scenario ---------------------------------
 
-_SWIM_COMMON = {
-    "body": Param("str", "sandfish", choices=_BODIES),
-    "medium": Param("str", None, choices=_MEDIA, optional=True,
-                    doc="default glass-3mm-lp (sandfish), plastic-6mm (robot)"),
-    "a_over_lambda": Param("float", 0.22, 0.0, 0.6, lo_open=True),
-    "frequency": Param("float", 2.0, 0.0, 50.0, lo_open=True, unit="Hz"),
-    "xi": Param("float", 1.0, 0.0, 3.0, lo_open=True, doc="periods on the body"),
-    "shape": Param("str", None, choices=_SHAPES, optional=True,
-                   doc="default tapered (sandfish), uniform (robot)"),
-    "n_segments": Param("int", None, 3, 200, optional=True, doc="default 50 / 7"),
-    "depth": Param("float", None, 0.0, 1.0, lo_open=True, optional=True, unit="m"),
-    "recoil": Param("bool", True),
-}
+# The swimming kinds take the Scenario's own fields and bounds (sandfish.scenario.FIELDS); the
+# point's seed is the sweep's, so it is not a parameter.
+_SCENARIO_PARAMS = {name: param for name, param in FIELDS.items() if name != "seed"}
 
 _INERTIA_FREE_PARAMS = {
-    **_SWIM_COMMON,
-    "cycles": Param("float", 1.0, 0.0, 20.0, lo_open=True),
-    "steps_per_cycle": Param("int", 100, 16, 4000),
-    "head_drag": Param("float", None, 0.0, 10.0, optional=True,
-                       doc="cap-law factor of leading faces; default the model's "
-                           "(0.3 tapered, 1 uniform)"),
+    **{name: _SCENARIO_PARAMS[name] for name in _SCENARIO_PARAMS
+       if name not in ("transient_cycles", "dt", "stepper", "dive_angle_deg")},
+    "recoil": Param("bool", True, doc="false holds yaw and lateral motion (the RFT assumption)"),
+    "steps_per_cycle": Param("int", 240, 24, 2400,
+                             doc="zero-force solves per cycle, a multiple of samples_per_cycle"),
 }
-
-
-def _resolve_body_defaults(p: dict) -> dict:
-    robot = p["body"] == "robot"
-    if p.get("medium") is None:
-        p["medium"] = "plastic-6mm" if robot else "glass-3mm-lp"
-    if p.get("shape") is None:
-        p["shape"] = "uniform" if robot else "tapered"
-    if p.get("n_segments") is None:
-        p["n_segments"] = 7 if robot else 50
-    return p
-
-
-# inertia_free.swim starts its zero-force solve from a forward speed of half the wave speed it is
-# given; where that start does not converge (strong yaw at small xi) the swim is repeated with
-# the start scaled down. The wavelength only enters the start and eta, which is recomputed here.
-_START_SCALES = (1.0, 0.5, 0.25, 0.1)
-
-
-def _run_inertia_free(p: dict, seed: int) -> dict:
-    from sandfish import inertia_free, rft
-    from sandfish.experiments import bodies
-
-    planar = bodies.planar_body(p["body"], p["shape"], p["n_segments"], p["head_drag"])
-    angles = bodies.gait(p["body"], p["a_over_lambda"], p["frequency"], p["xi"],
-                         p["n_segments"])
-    wavelength, a_fit = bodies.fitted_shape(planar, angles, p["frequency"])
-    for scale in _START_SCALES:
-        try:
-            res = inertia_free.swim(planar, angles, p["frequency"], wavelength * scale,
-                                    p["medium"], cycles=p["cycles"],
-                                    steps_per_cycle=p["steps_per_cycle"], depth=p["depth"],
-                                    recoil=p["recoil"])
-            break
-        except RuntimeError:
-            if scale == _START_SCALES[-1]:
-                raise
-    # the commanded wave: xi periods of A/lambda on the body's arc length
-    commanded = planar.length / (p["xi"] * float(rft.arc_length_ratio(p["a_over_lambda"])))
-    f = p["frequency"]
-    # the head segment's yaw: the shape frame's heading plus segment 0's angle in that frame
-    head = res.heading + np.array([inertia_free.planar_shape(planar, angles(t))[1][0]
-                                   for t in res.time])
-    return {"eta": res.v_x / (f * wavelength), "v_x": res.v_x,
-            "head_yaw_amplitude_deg": float(np.degrees(0.5 * np.ptp(head))),
-            "speed_per_cycle": res.speed_per_cycle, "wavelength": wavelength,
-            "a_over_lambda_fitted": a_fit, "wavelength_commanded": commanded,
-            "eta_commanded": res.v_x / (f * commanded),
-            "yaw_amplitude_deg": res.yaw_amplitude_deg,
-            "lateral_amplitude": res.lateral_amplitude, "body_length": planar.length,
-            "start_scale": scale}
-
-
-# --- simulate -------------------------------------------------------------------------------
-
-_SIMULATE_PARAMS = {
-    **_SWIM_COMMON,
-    "xi": Param("float", 1.0, 0.1, 3.0, doc="periods on the body"),
-    "frequency": Param("float", 2.0, 0.0, 20.0, lo_open=True, unit="Hz"),
-    "cycles": Param("float", 2.0, 0.5, 1000.0, doc="whole cycles averaged over"),
-    "transient_cycles": Param("float", 1.0, 0.0, 100.0, doc="start-up cycles not averaged"),
-    "dt": Param("float", 1e-4, 1e-7, 1e-3, unit="s"),
-    "dive_angle_deg": Param("float", 0.0, -60.0, 60.0, unit="deg"),  # as sandfish.swim
-    "head_stress_factor": Param("float", 1.0, 0.0, 10.0),
-}
+_SIMULATE_PARAMS = dict(_SCENARIO_PARAMS)
 # Metrics that measure the run's cost, not the swimmer: kept out of the rows (they differ from
 # run to run); the record's wall_s measures the cost.
 _TIMING_METRICS = ("wall_time_s", "wall_s")
 
 
-def _simulate_kwargs(p: dict) -> dict:
-    """The keyword arguments for this ``sandfish.swim.simulate``: a parameter it does not take
-    is left out if it has its default value, and is an error otherwise."""
-    import inspect
+def _resolve_body_defaults(p: dict) -> dict:
+    """Fill the body-dependent defaults (medium, shape, segments, wave) that a row shows."""
+    for key, value in body_defaults(p["body"]).items():
+        if key in p and p[key] is None:
+            p[key] = value
+    return p
 
-    swim = importlib.import_module("sandfish.swim")
-    accepted = inspect.signature(swim.simulate).parameters
-    kwargs = {}
-    for key, value in p.items():
-        if key in accepted:
-            kwargs[key] = value
-        elif value != _SIMULATE_PARAMS[key].default:
-            raise UnsupportedParameter(
-                f"{key} = {value!r}: sandfish.swim.simulate here does not take {key}; "
-                f"leave it at {_SIMULATE_PARAMS[key].default!r}")
-    return kwargs
+
+def _scenario(p: dict, seed: int = 0) -> Scenario:
+    """The point's Scenario (ValueError naming the field: run before any work by precheck)."""
+    return Scenario(**{key: p[key] for key in _SCENARIO_PARAMS if key in p}, seed=seed)
+
+
+def _swim_metrics(res, scenario: Scenario) -> dict:
+    from sandfish import rft
+
+    metrics = dict(res.metrics())
+    metrics["wavelength"] = metrics.pop("lambda")
+    # the commanded wave: xi periods of A/lambda on the body's arc length
+    length = float(scenario.spec.length)
+    commanded = length / (scenario.xi * float(rft.arc_length_ratio(scenario.a_over_lambda)))
+    metrics.update(wavelength_commanded=commanded,
+                   eta_commanded=res.v_x / (scenario.frequency * commanded), body_length=length)
+    return metrics
+
+
+def _run_inertia_free(p: dict, seed: int) -> dict:
+    from sandfish import swim
+
+    scenario = _scenario(p, seed)
+    res = swim.simulate_inertia_free(scenario, recoil=p["recoil"],
+                                     steps_per_cycle=p["steps_per_cycle"])
+    return {**_swim_metrics(res, scenario), "start_scale": res.parameters["start_scale"]}
 
 
 def _run_simulate(p: dict, seed: int) -> dict:
     swim = importlib.import_module("sandfish.swim")
-    res = swim.simulate(seed=seed, **_simulate_kwargs(p))
-    metrics = dict(res.metrics())
-    if "wavelength" not in metrics and "lambda" in metrics:
-        metrics["wavelength"] = metrics.pop("lambda")
-    return metrics
+    scenario = _scenario(p, seed)
+    return _swim_metrics(swim.simulate(scenario), scenario)
 
+
+# modules a swimming point's results depend on (the store recomputes a point when they change)
+_SWIM_SOURCES = ("sandfish.scenario", "sandfish.measurement", "sandfish.swim", "sandfish.models",
+                 "sandfish.granular", "sandfish.kinematics", "sandfish.media",
+                 "sandfish.experiments.points")
 
 KINDS: dict[str, Kind] = {
     "rft": Kind("rft", _RFT_PARAMS, _run_rft, sources=("sandfish.rft", "sandfish.media"),
                 doc="sandfish.rft.solve (eq. 3.5)"),
     "inertia_free": Kind("inertia_free", _INERTIA_FREE_PARAMS, _run_inertia_free,
-                         _resolve_body_defaults,
-                         sources=("sandfish.inertia_free", "sandfish.granular",
-                                  "sandfish.kinematics", "sandfish.media",
-                                  "sandfish.rft", "sandfish.models", "sandfish.experiments.bodies",
-                                  "sandfish.experiments.points"),
-                         doc="sandfish.inertia_free.swim: RFT forces, zero net force/torque"),
+                         _resolve_body_defaults, precheck=_scenario,
+                         sources=_SWIM_SOURCES + ("sandfish.inertia_free", "sandfish.rft"),
+                         doc="sandfish.swim.simulate_inertia_free: RFT forces, zero net "
+                             "force/torque"),
     "simulate": Kind("simulate", _SIMULATE_PARAMS, _run_simulate, _resolve_body_defaults,
-                     seeded=True, module="sandfish.swim", precheck=_simulate_kwargs,
-                     sources=("sandfish.swim", "sandfish.models", "sandfish.granular",
-                              "sandfish.stepper", "sandfish.kinematics", "sandfish.media",
-                              "sandfish.native", "path:plugins/granular",
-                              "sandfish.experiments.points"),
+                     seeded=True, module="sandfish.swim", precheck=_scenario,
+                     sources=_SWIM_SOURCES + ("sandfish.stepper", "sandfish.native",
+                                              "path:plugins/granular", "sandfish.rft"),
                      doc="sandfish.swim.simulate: the MuJoCo swimmer"),
 }
 
