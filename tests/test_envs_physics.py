@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from sandfish import envs
-from sandfish.envs import base
+from sandfish.envs.factory import resolve_medium
+from sandfish.envs.tasks import GRAVITY
 from sandfish.swim import simulate
 
 
@@ -178,7 +179,7 @@ def test_swim_efficiently_reward_formula():
     ts = env.step(env.task.initial_gait)
     physics, task = env.physics, env.task
     speed = min(max(physics.step_velocity()[0] / task.target_speed, 0.0), 1.0)
-    p_ref = task.cot_ref * physics.body_mass() * base.GRAVITY * task.target_speed
+    p_ref = task.cot_ref * physics.body_mass() * GRAVITY * task.target_speed
     assert ts.reward == pytest.approx(speed / (1.0 + physics.step_power() / p_ref), rel=1e-12)
     assert ts.observation["power"][0] == physics.step_power()
 
@@ -226,9 +227,9 @@ def test_bad_names_and_actions_raise_value_error():
 
 
 def test_medium_packing_selects_the_preset():
-    assert base.resolve_medium("glass-3mm", "LP").name == "glass-3mm-lp"
-    assert base.resolve_medium("glass-3mm", "CP").name == "glass-3mm-cp"
-    assert base.resolve_medium("plastic-6mm", "LP").name == "plastic-6mm"
+    assert resolve_medium("glass-3mm", "LP").name == "glass-3mm-lp"
+    assert resolve_medium("glass-3mm", "CP").name == "glass-3mm-cp"
+    assert resolve_medium("plastic-6mm", "LP").name == "plastic-6mm"
     env = envs.load("sandfish", "swim", task_kwargs={"packing": "CP", "depth": 0.05,
                                                      "n_segments": 20, "shape": "uniform"})
     assert env.physics.medium.name == "glass-3mm-cp" and env.physics.depth == 0.05

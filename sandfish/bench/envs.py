@@ -20,7 +20,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from sandfish import envs  # noqa: E402
 from sandfish.bench import Row  # noqa: E402
-from sandfish.bench.rft import _best_of as _best  # noqa: E402  (best wall time of repeats, s)
+from sandfish.bench.timing import best_of  # noqa: E402
 
 _CASES = (("sandfish", "swim", "gait", "auto"), ("sandfish", "swim", "gait", "python"),
           ("sandfish", "swim", "joints", "auto"), ("sandfish", "swim_efficiently", "gait", "auto"),
@@ -52,8 +52,8 @@ def _case(domain, task, mode, stepper, steps, repeats) -> list[Row]:
     block()  # compile kernels, warm caches
     wall, bare_wall = float("inf"), float("inf")
     for _ in range(repeats):  # interleaved, so both see the same machine load
-        wall = min(wall, _best(block, 1))
-        bare_wall = min(bare_wall, _best(bare, 1))
+        wall = min(wall, best_of(block, 1))
+        bare_wall = min(bare_wall, best_of(bare, 1))
     per_control = wall / steps
     bare_per_step = bare_wall / (steps * n_sub)
     label = f"{domain}/{task} ({mode}, {physics.stepper_kind} step), N={physics.n_segments}"
@@ -74,7 +74,7 @@ def run(quick: bool = False) -> list[Row]:
     env = envs.load("sandfish", "swim", task_kwargs={"random": 0})
     env.reset()
     env.physics.render(240, 320, camera_id="track")
-    frame = _best(lambda: env.physics.render(240, 320, camera_id="track"), 3 if quick else 10)
+    frame = best_of(lambda: env.physics.render(240, 320, camera_id="track"), 3 if quick else 10)
     rows.append(Row("envs", "sandfish: render 320x240 (track camera)", frame * 1e3, "ms/frame",
                     f"MUJOCO_GL={os.environ.get('MUJOCO_GL')}"))
     return rows

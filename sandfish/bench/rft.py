@@ -2,29 +2,19 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from sandfish import rft
 from sandfish.bench import Row
-
-
-def _best_of(fn, repeats: int) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+from sandfish.bench.timing import best_of
 
 
 def run(quick: bool = False) -> list[Row]:
     repeats = 3 if quick else 10
     a = np.linspace(0.006, 0.6, 100)
     rft.wave_efficiency(0.22)  # warm caches (quadrature nodes)
-    one = _best_of(lambda: rft.wave_efficiency(0.22), repeats * 10)
-    curve = _best_of(lambda: rft.curve(a), repeats)
+    one = best_of(lambda: rft.wave_efficiency(0.22), repeats * 10)
+    curve = best_of(lambda: rft.curve(a), repeats)
     return [
         Row("rft", "eta at one A/lambda (brentq on eq. 3.5)", one * 1e3, "ms", "best of runs"),
         Row("rft", "100-point eta(A/lambda) curve", curve * 1e3, "ms", "best of runs"),

@@ -11,6 +11,14 @@ Domains: ``sandfish`` (:mod:`sandfish.envs.sandfish`, 50-segment tapered lizard,
 and ``robot`` (:mod:`sandfish.envs.robot`, N-segment servo robot, 6 mm plastic). Tasks:
 ``swim`` and ``swim_efficiently``. :data:`ALL_TASKS` and :data:`BENCHMARKING` are tuples of
 ``(domain_name, task_name)``; :data:`TASKS_BY_DOMAIN` maps each domain to its task names.
+
+Modules, in the shape of ``dm_control.suite``: the domains (:mod:`~sandfish.envs.sandfish`,
+:mod:`~sandfish.envs.robot`: gait, defaults, task factories) are built from
+:mod:`~sandfish.envs.scene` (the MJCF), :mod:`~sandfish.envs.steppers` (which implicit step
+runs), :mod:`~sandfish.envs.controller` (the gait controller), :mod:`~sandfish.envs.physics`
+(:class:`SwimPhysics`: stepping, controller state, physics quantities),
+:mod:`~sandfish.envs.tasks` (the tasks and rewards) and :mod:`~sandfish.envs.factory` (task
+arguments to an environment).
 """
 
 from __future__ import annotations
@@ -18,7 +26,10 @@ from __future__ import annotations
 import inspect
 
 from sandfish.envs import robot, sandfish
-from sandfish.envs.base import ACTION_MODES, PACKINGS, STEPPERS, SwimPhysics, resolve_stepper
+from sandfish.envs.factory import PACKINGS
+from sandfish.envs.physics import SwimPhysics
+from sandfish.envs.steppers import STEPPERS, resolve_stepper
+from sandfish.envs.tasks import ACTION_MODES
 
 __all__ = ["load", "ALL_TASKS", "BENCHMARKING", "TASKS_BY_DOMAIN", "DOMAINS", "ACTION_MODES",
            "PACKINGS", "STEPPERS", "SwimPhysics", "resolve_stepper"]

@@ -37,7 +37,9 @@ import math
 from dm_control.utils import containers
 
 from sandfish import kinematics
-from sandfish.envs.base import Domain, Gait, SwimPhysics, register_tasks
+from sandfish.envs.controller import Gait
+from sandfish.envs.factory import Domain, register_tasks
+from sandfish.envs.physics import SwimPhysics
 
 __all__ = ["SUITE", "Physics", "GAIT", "DOMAIN", "swim", "swim_efficiently"]
 
@@ -62,7 +64,7 @@ GAIT = Gait(equation="eq. 4.2", names=("beta_0", "xi", "frequency"),
 
 class Physics(SwimPhysics):
     """Physics of the robot domain; gait = eq. 4.2 (:data:`GAIT`). Methods: see
-    :class:`sandfish.envs.base.SwimPhysics` (world frame, z up, SI)."""
+    :class:`sandfish.envs.physics.SwimPhysics` (world frame, z up, SI)."""
 
     GAIT = GAIT
 
@@ -75,11 +77,9 @@ DOMAIN = Domain(body="robot", physics=Physics, medium="plastic-6mm",
                 initial_gait=(_BETA0_AT_0_2, 1.0, 0.5), control_timestep=0.05, time_limit=8.0,
                 cot_ref=1.0)
 
-_ARGS = """
-    Args:
-      time_limit: episode length, s (default 8).
-      random: seed or ``numpy.random.RandomState`` (initial wave phase, joints-mode pose).
-      action_mode: "gait" (eq. 4.2 parameters, default) or "joints" (servo targets).
+# The arguments of this domain's task factories between action_mode and initial_phase
+# (the shared ones: sandfish.envs.factory.task_args_doc).
+_DOMAIN_ARGS = """\
       medium: grains "plastic-6mm" (default) or "glass-3mm", a preset name or a ``Medium``.
       packing: "LP" (default; the only packing of plastic-6mm) or "CP".
       depth: depth of the body's mid-plane below the free surface, m (default 4 cm from the
@@ -88,12 +88,8 @@ _ARGS = """
       target_speed: v*, m/s (default 0.5 bl/cycle at 1 Hz = 0.14 m/s).
       initial_gait: gait mode: the gait (beta_0, xi, f) of the starting shape; default
         (0.899 rad, 1, 0.5 Hz). Joints mode starts straight (joints uniform in +-0.05 rad).
-      initial_phase: wave phase at the start, rad; default drawn from ``random``.
-      cot_ref: swim_efficiently only: reference cost of transport (dimensionless).
-      stepper: "auto" (native C step where it loads, default), "native" or "python".
-      environment_kwargs: passed to ``control.Environment`` (e.g. ``control_timestep``).
 """
 
 
 swim, swim_efficiently = register_tasks(
-    SUITE, DOMAIN, _ARGS, "P* is about the 0.9 W the A/lambda = 0.2 gait draws at 0.5 Hz")
+    SUITE, DOMAIN, _DOMAIN_ARGS, "P* is about the 0.9 W the A/lambda = 0.2 gait draws at 0.5 Hz")

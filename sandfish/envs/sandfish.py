@@ -37,7 +37,7 @@ key                   shape    unit    meaning
 
 Rewards (in [0, 1], per control step; ``v`` = mean CoM velocity along +x over the step):
 ``swim``: ``clip(v / v*, 0, 1)``; ``swim_efficiently``: ``clip(v / v*, 0, 1) / (1 + P / P*)``
-with ``P*`` = ``cot_ref`` m g v* (see :class:`sandfish.envs.base.SwimEfficiently`).
+with ``P*`` = ``cot_ref`` m g v* (see :class:`sandfish.envs.tasks.SwimEfficiently`).
 
 Timing: physics substep 1e-4 s (the implicit step's :data:`sandfish.stepper.DEFAULT_DT`),
 control step 0.02 s (200 substeps; 25 control steps per cycle at 2 Hz). Episode end: the time
@@ -51,7 +51,9 @@ import math
 from dm_control.utils import containers
 
 from sandfish import kinematics
-from sandfish.envs.base import Domain, Gait, SwimPhysics, register_tasks
+from sandfish.envs.controller import Gait
+from sandfish.envs.factory import Domain, register_tasks
+from sandfish.envs.physics import SwimPhysics
 
 __all__ = ["SUITE", "Physics", "GAIT", "DOMAIN", "swim", "swim_efficiently"]
 
@@ -77,7 +79,7 @@ GAIT = Gait(equation="eq. 4.1", names=("a_over_lambda", "xi", "frequency"),
 
 class Physics(SwimPhysics):
     """Physics of the sandfish domain; gait = eq. 4.1 (:data:`GAIT`). Methods: see
-    :class:`sandfish.envs.base.SwimPhysics` (world frame, z up, SI)."""
+    :class:`sandfish.envs.physics.SwimPhysics` (world frame, z up, SI)."""
 
     GAIT = GAIT
 
@@ -90,11 +92,9 @@ DOMAIN = Domain(body="sandfish", physics=Physics, medium="glass-3mm",
                 cot_ref=50.0)
 
 
-_ARGS = """
-    Args:
-      time_limit: episode length, s (default 3).
-      random: seed or ``numpy.random.RandomState`` (initial wave phase, joints-mode pose).
-      action_mode: "gait" (eq. 4.1 parameters, default) or "joints" (servo targets).
+# The arguments of this domain's task factories between action_mode and initial_phase
+# (the shared ones: sandfish.envs.factory.task_args_doc).
+_DOMAIN_ARGS = """\
       medium: grains "glass-3mm" (default) or "plastic-6mm", a preset name or a ``Medium``.
       packing: "LP" (loosely packed, default) or "CP" (closely packed).
       depth: depth of the body's mid-plane below the free surface, m (default the medium's
@@ -103,12 +103,9 @@ _ARGS = """
       target_speed: v*, m/s (default 0.5 bl/cycle at 4 Hz = 0.24 m/s for the 12 cm body).
       initial_gait: gait mode: the gait (A/lambda, xi, f) of the starting shape; default
         (0.22, 1, 2 Hz). Joints mode starts straight (joints uniform in +-0.05 rad).
-      initial_phase: wave phase at the start, rad; default drawn from ``random``.
-      cot_ref: swim_efficiently only: reference cost of transport (dimensionless).
-      stepper: "auto" (native C step where it loads, default), "native" or "python".
-      environment_kwargs: passed to ``control.Environment`` (e.g. ``control_timestep``).
 """
 
 
 swim, swim_efficiently = register_tasks(
-    SUITE, DOMAIN, _ARGS, "P* is the 1.9 W the animal's gait draws at 2 Hz", shape="tapered")
+    SUITE, DOMAIN, _DOMAIN_ARGS, "P* is the 1.9 W the animal's gait draws at 2 Hz",
+    shape="tapered")
