@@ -67,7 +67,8 @@ class SwimPhysics(mujoco.Physics):
 
         Args:
           dt: physics substep, s. v_eps: speed regularisation of the force, m/s.
-          stepper: "auto", "native" or "python" (:func:`resolve_stepper`).
+          stepper: "auto", "native" or "python"
+            (:func:`~sandfish.envs.steppers.resolve_stepper`).
           record_power: record the servo power of every substep (:meth:`step_power`); costs a
             return to Python per substep on the native path.
         """
@@ -134,6 +135,7 @@ class SwimPhysics(mujoco.Physics):
 
     @property
     def n_segments(self) -> int:
+        """Number of rigid segments N, head first (``segment_0`` .. ``segment_{N-1}``)."""
         return self.spec.n_segments
 
     @property
