@@ -27,7 +27,10 @@ def check_in_range(name: str, value, lo: float = -math.inf, hi: float = math.inf
 
     Raises ValueError such as ``a_over_lambda must lie in (0, 1), got 1.2``.
     """
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number, got {value!r}") from None
     suffix = f" {unit}" if unit else ""
     bad = ~np.isfinite(arr)
     bad |= (arr <= lo) if lo_open else (arr < lo)
@@ -39,9 +42,10 @@ def check_in_range(name: str, value, lo: float = -math.inf, hi: float = math.inf
     return arr
 
 
-def check_positive(name: str, value, *, allow_zero: bool = False, unit: str = "") -> float:
-    """Return ``value`` as float after checking it is finite and > 0 (or >= 0)."""
-    arr = check_in_range(name, value, 0.0, math.inf, lo_open=not allow_zero, unit=unit)
+def check_positive(name: str, value, high: float = math.inf, allow_zero: bool = False, *,
+                   unit: str = "") -> float:
+    """Return ``value`` as float after checking it is finite, > 0 (or >= 0) and <= ``high``."""
+    arr = check_in_range(name, value, 0.0, high, lo_open=not allow_zero, unit=unit)
     return float(arr) if arr.ndim == 0 else arr
 
 

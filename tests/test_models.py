@@ -144,8 +144,8 @@ def test_head_drag_numeric_and_servo_parameters():
     def numeric(model):
         return float(model.numeric(models.HEAD_DRAG_NUMERIC).data[0])
 
-    assert numeric(models.build_model("sandfish")) == 1.0
-    assert numeric(models.build_model("sandfish", shape="tapered")) == 0.3
+    assert numeric(models.build_model("sandfish")) == 0.3  # the default body: tapered
+    assert numeric(models.build_model("sandfish", shape="uniform")) == 1.0
     assert numeric(models.build_model("robot")) == 1.0
     assert numeric(models.build_model("sandfish", shape="tapered", head_drag=0.5)) == 0.5
     robot = models.build_model("robot")
@@ -176,7 +176,7 @@ def test_sandfish_servo_tracks_eq_4_1_in_vacuum():
     # kp = 10 N m/rad, kv = 0.01 N m s/rad: a light segment lags the command by the time
     # constant tau = kv/kp = 1 ms, an error of about omega tau = 1.26 % of the joint amplitude at
     # 2 Hz. We measure 1.2 %; the bound 1.5 omega tau leaves room for the inertial coupling.
-    model = models.build_model("sandfish")
+    model = models.build_model("sandfish", shape="uniform")
     t = np.arange(1, 10001) * model.opt.timestep
     q_des = kinematics.sandfish_joint_angles(t, 0.22, 2.0, 50)
     q = _step_tracking(model, q_des)
@@ -188,7 +188,7 @@ def test_sandfish_servo_tracks_eq_4_1_in_vacuum():
 
 def test_sandfish_servo_holds_a_granular_sized_load():
     # A steady 0.05 N m (the top of the granular joint torques) deflects a joint by 0.05 / kp.
-    model = models.build_model("sandfish")
+    model = models.build_model("sandfish", shape="uniform")
     data = mujoco.MjData(model)
     dof = model.jnt_dofadr[model.joint("joint_24").id]
     data.qfrc_applied[dof] = 0.05
@@ -226,7 +226,7 @@ def test_gait_speed_check_uses_the_servo_rating():
     (dict(body="sandfish", root="floating"), r"root must be one of planar, free"),
     (dict(body="sandfish", length=-0.1), r"length must lie in \(0, 10\], got -0.1"),
     (dict(body="sandfish", mass=float("nan")), r"mass must lie in \(0, 100\], got nan"),
-    (dict(body="robot", mass=0.0), r"mass must lie in \(0, 100\], got 0.0"),
+    (dict(body="robot", mass=0.0), r"mass must lie in \(0, 100\], got 0\b"),
     (dict(body="sandfish", head_drag=-1), r"head_drag must lie in \[0, 10\], got -1"),
     (dict(body="sandfish", kp=0), r"kp must lie in \(0, 1e\+06\], got 0"),
     (dict(body="robot", torque_limit=-2), r"torque_limit must lie in \(0, 1000\]"),

@@ -34,7 +34,7 @@ def body_spec(body: str = "sandfish", *, n_segments: int | None = None, shape: s
     Args:
       body: "sandfish" (section 4.1) or "robot" (section 4.2).
       n_segments: number of segments (default 50 sandfish, 7 robot), integer in [2, 200].
-      shape: sandfish "uniform" (default) or "tapered"; robot None or "box".
+      shape: sandfish "tapered" (default) or "uniform"; robot None or "box".
       root: "planar" (slides x, y and hinge z on segment_0, the default) or "free" (6-DoF).
       **params: body parameters, see :func:`sandfish.models.sandfish.sandfish_spec` and
         :func:`sandfish.models.robot.robot_spec` (length, mass, head_drag, kp, kv, ...).

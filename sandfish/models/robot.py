@@ -7,7 +7,8 @@ import math
 import numpy as np
 
 from sandfish.models import constants as C
-from sandfish.models.spec import BodySpec, ServoSpec, check_positive, check_segments
+from sandfish.models.spec import BodySpec, ServoSpec, check_segments
+from sandfish.validation import check_positive
 
 __all__ = ["robot_spec", "check_gait_speed"]
 

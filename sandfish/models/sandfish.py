@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from sandfish.models import constants as C
-from sandfish.models.spec import BodySpec, ServoSpec, check_positive, check_segments
+from sandfish.models.spec import BodySpec, ServoSpec, check_segments
+from sandfish.validation import check_positive
 
 __all__ = ["sandfish_spec", "tapered_width"]
 
@@ -47,7 +48,8 @@ def sandfish_spec(n_segments: int | None = None, shape: str | None = None,
 
     Args:
       n_segments: equal-length segments, integer in [2, 200] (default 50, section 4.1).
-      shape: "uniform" (square tube, flat head; default) or "tapered" (coronal-plane taper).
+      shape: "tapered" (coronal-plane taper, the animal's; default) or "uniform" (square tube,
+        flat head).
       root: "planar" or "free".
       length: snout to tail tip, m in (0, 10] (default 0.12, table S1).
       mass: total mass, kg in (0, 100] (default 0.016, table S1), shared by segment volume.
@@ -59,7 +61,7 @@ def sandfish_spec(n_segments: int | None = None, shape: str | None = None,
       armature: joint armature, kg m^2 in [0, 1] (default 1e-8, see ``constants``).
     """
     n = check_segments(C.SANDFISH_SEGMENTS if n_segments is None else n_segments)
-    shape = "uniform" if shape is None else shape
+    shape = "tapered" if shape is None else shape
     if shape not in C.SHAPES:
         raise ValueError(f"shape must be one of {', '.join(C.SHAPES)} for the sandfish, "
                          f"got {shape!r}")

@@ -8,11 +8,10 @@ straight body; segment 0 is the head.
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
-__all__ = ["ServoSpec", "BodySpec", "check_positive", "check_segments", "ROOTS"]
+__all__ = ["ServoSpec", "BodySpec", "check_segments", "ROOTS"]
 
 ROOTS = ("planar", "free")
 
@@ -21,19 +20,6 @@ def _frozen(values) -> np.ndarray:
     arr = np.array(values, dtype=float)
     arr.flags.writeable = False
     return arr
-
-
-def check_positive(name: str, value, high: float = math.inf, allow_zero: bool = False) -> float:
-    """``value`` as a float; ValueError naming ``name`` and the range unless finite and in it."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    low_ok = v >= 0.0 if allow_zero else v > 0.0
-    if not (math.isfinite(v) and low_ok and v <= high):
-        lo = "[0" if allow_zero else "(0"
-        raise ValueError(f"{name} must lie in {lo}, {high:g}], got {value!r}")
-    return v
 
 
 def check_segments(n_segments, low: int = 2, high: int = 200) -> int:
