@@ -1,8 +1,9 @@
-"""Shared fixtures: the project's bodies (sandfish.models) on their gaits (sandfish.kinematics).
+"""Shared fixtures: the project's bodies (sandfish.models) on their gaits (sandfish.scenario).
 
 A :class:`Body` bundles a compiled model of ``sandfish.models.build_model`` with what the
 granular-force and stepper tests need: its spec, the bed surface height for the spec's burial
-depth (the body's mid-plane sits at z = 0), and the gait the paper drives it with.
+depth (the body's mid-plane sits at z = 0), and the :class:`~sandfish.scenario.Scenario` whose
+wave the paper drives it with (the one description every run path uses).
 """
 
 from __future__ import annotations
@@ -17,25 +18,22 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from sandfish import kinematics, models  # noqa: E402
+from sandfish import models  # noqa: E402
 from sandfish.media import get_medium  # noqa: E402
-
-A_OVER_LAMBDA = {"sandfish": 0.22, "robot": 0.2}  # Ref: section 3 (animal), section 4.2 (robot)
-FREQUENCY = {"sandfish": 2.0, "robot": 0.5}  # Hz. Ref: figure 7 caption
-
-
-@functools.cache
-def _robot_beta0(a_over_lambda: float, n_segments: int) -> float:
-    return kinematics.robot_beta0_for(a_over_lambda, 1.0, n_segments)
+from sandfish.scenario import Scenario, place_on_wave  # noqa: E402
 
 
 @dataclasses.dataclass(frozen=True)
 class Body:
-    """A compiled body, its spec and gait. Lengths in m, angles in rad, times in s."""
+    """A compiled body, its spec and the paper's gait for it (its :class:`Scenario`'s wave).
+
+    Lengths in m, angles in rad, times in s.
+    """
 
     spec: models.BodySpec
     model: mujoco.MjModel
     xml: str
+    scenario: Scenario
 
     @property
     def name(self) -> str:
@@ -47,13 +45,16 @@ class Body:
         return float(self.spec.burial_depth)
 
     def gait(self, t, a_over_lambda: float | None = None, frequency: float | None = None):
-        """Joint targets at time t: eq. 4.1 (sandfish) or eq. 4.2 (robot), one period."""
-        a = A_OVER_LAMBDA[self.name] if a_over_lambda is None else a_over_lambda
-        f = FREQUENCY[self.name] if frequency is None else frequency
-        n = self.spec.n_segments
-        if self.name == "sandfish":
-            return kinematics.sandfish_joint_angles(t, a, f, n)
-        return kinematics.robot_joint_angles(t, _robot_beta0(a, n), 1.0, f, n)
+        """Joint targets at time t: eq. 4.1 (sandfish) or eq. 4.2 (robot), the scenario's wave
+        (the body's default A/lambda and frequency, sandfish.scenario.BODY_DEFAULTS) unless
+        given."""
+        return self.wave(a_over_lambda, frequency).angles(t)
+
+    def wave(self, a_over_lambda: float | None = None, frequency: float | None = None):
+        if a_over_lambda is None and frequency is None:
+            return self.scenario.wave
+        return self.scenario.replace(a_over_lambda=a_over_lambda or self.scenario.a_over_lambda,
+                                     frequency=frequency or self.scenario.frequency).wave
 
     def joint_qpos(self, data) -> np.ndarray:
         """The hinge angles joint_0 .. joint_{N-2} from ``data.qpos``."""
@@ -70,23 +71,20 @@ def make_body(body: str = "sandfish", n_segments: int | None = None, shape: str 
               root: str = "planar") -> Body:
     spec = models.body_spec(body, n_segments=n_segments, shape=shape, root=root)
     xml = models.model_xml(body, n_segments=n_segments, shape=shape, root=root)
-    return Body(spec, mujoco.MjModel.from_xml_string(xml), xml)
+    scenario = Scenario(body, n_segments=spec.n_segments,
+                        shape=spec.shape)
+    return Body(spec, mujoco.MjModel.from_xml_string(xml), xml, scenario)
 
 
 def start_on_gait(body: Body, data: mujoco.MjData, **gait) -> None:
-    """Joints on the gait's t = 0 shape, at rest, ctrl = targets, mean body axis along +x."""
-    beta = body.gait(0.0, **gait)
-    data.qpos[body._joint_adr] = beta
-    points = kinematics.midline(beta, body.spec.segment_lengths)
-    chord = points[0] - points[-1]  # tail tip to snout in the head frame
-    yaw = -np.arctan2(chord[1], chord[0])
-    m = body.model
-    if body.spec.root == "planar":
-        data.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "root_yaw")]] = yaw
-    else:
-        data.qpos[3:7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
-    data.ctrl[:] = beta
-    mujoco.mj_forward(m, data)
+    """Joints on the gait's t = 0 shape, at rest, ctrl = targets, mean body axis along +x
+    (:func:`sandfish.scenario.place_on_wave`, as every run starts)."""
+    wave = body.wave(**gait)
+    place_on_wave(body.model, data, wave, body.spec.segment_lengths)
+    data.qvel[body.model.jnt_dofadr[[body.model.joint(f"joint_{i}").id
+                                     for i in range(body.spec.n_segments - 1)]]] = 0.0
+    data.ctrl[:] = wave.angles(0.0)
+    mujoco.mj_forward(body.model, data)
 
 
 @pytest.fixture(scope="session")

@@ -9,6 +9,7 @@ from conftest import make_body, start_on_gait
 
 from sandfish.granular import DEFAULT_V_EPS, GranularForce
 from sandfish.media import medium_names
+from sandfish.scenario import BODY_DEFAULTS
 from sandfish.stepper import (
     DEFAULT_DT,
     ExplicitStepper,
@@ -19,11 +20,11 @@ from sandfish.stepper import (
     granular_callback,
 )
 
-FREQ = {"sandfish": 2.0, "robot": 0.5}  # Hz, the gaits' (conftest.FREQUENCY)
-
 
 def _setup(body="sandfish", shape=None, root="planar", medium="glass-3mm-lp",
            v_eps=DEFAULT_V_EPS, n=None):
+    if shape is None and body == "sandfish":
+        shape = "uniform"  # the square tube, the stiffer case for the step (flat head)
     chain = make_body(body, n, shape, root)
     data = mujoco.MjData(chain.model)
     start_on_gait(chain, data)
@@ -45,7 +46,7 @@ def _displacement(stepper_cls, duration, dt=DEFAULT_DT, body="sandfish", **kw):
                                         ("robot", None)])
 def test_default_dt_is_stable_for_every_body_and_medium(body, shape, medium):
     assert DEFAULT_DT >= 1e-4
-    cycle = 1.0 / FREQ[body]
+    cycle = 1.0 / BODY_DEFAULTS[body]["frequency"]  # one period of the body's gait
     disp, data = _displacement(ImplicitStepper, 0.5 * cycle, body=body, shape=shape,
                                medium=medium)
     assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
@@ -193,8 +194,8 @@ def test_servo_tracking_error_under_granular_load_is_bounded(body, bound):
     def track(d):
         errors.append(np.max(np.abs(chain.joint_qpos(d) - chain.gait(d.time))))
 
-    ImplicitStepper(chain.model, data, granular).run(1.0 / FREQ[body], chain.gait, track)
-    amplitude = np.max(np.abs(chain.gait(np.linspace(0, 1 / FREQ[body], 50))))
+    ImplicitStepper(chain.model, data, granular).run(chain.scenario.period, chain.gait, track)
+    amplitude = np.max(np.abs(chain.gait(np.linspace(0, chain.scenario.period, 50))))
     # Measured (one cycle, default dt, the paper's media, the models' servos): sandfish max
     # error 1.9 % of the joint amplitude (kp = 100 N m/rad, kv = 0.1; it was 5.6 % at kp = 10,
     # kv = 0.01), robot 1.3 % (kp = 50, kv = 0.1, torque limit 2.9 N m). The bounds (8 %, 5 %)

@@ -26,8 +26,8 @@ from sandfish.media import MEDIA, Medium, get_medium
 from sandfish.models.spec import BodySpec
 from sandfish.validation import check_in_range
 
-__all__ = ["PACKINGS", "resolve_medium", "body_and_medium", "make_environment", "Domain",
-           "task_args_doc", "register_tasks"]
+__all__ = ["PACKINGS", "grain_name", "resolve_medium", "body_and_medium", "make_environment",
+           "Domain", "task_args_doc", "register_tasks"]
 
 PACKINGS = ("LP", "CP")
 
@@ -56,6 +56,15 @@ def resolve_medium(medium: str | Medium, packing: str) -> Medium:
                      if n.endswith(("-lp", "-cp")) else (n, "LP") for n in MEDIA})
     raise ValueError(f"medium {medium!r} with packing {packing!r} is not a preset; allowed "
                      f"(medium, packing): {', '.join(f'{m}/{p}' for m, p in combos)}")
+
+
+def grain_name(preset: str) -> str:
+    """The grain name of a medium preset: "glass-3mm-lp" -> "glass-3mm" (packing dropped)."""
+    for packing in PACKINGS:
+        suffix = f"-{packing.lower()}"
+        if preset.endswith(suffix):
+            return preset[:-len(suffix)]
+    return preset
 
 
 def make_environment(physics: SwimPhysics, task: Swim, time_limit: float,

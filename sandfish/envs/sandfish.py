@@ -52,8 +52,9 @@ from dm_control.utils import containers
 
 from sandfish import kinematics
 from sandfish.envs.controller import Gait
-from sandfish.envs.factory import Domain, register_tasks
+from sandfish.envs.factory import Domain, grain_name, register_tasks
 from sandfish.envs.physics import SwimPhysics
+from sandfish.scenario import Scenario
 
 __all__ = ["SUITE", "Physics", "GAIT", "DOMAIN", "swim", "swim_efficiently"]
 
@@ -84,11 +85,14 @@ class Physics(SwimPhysics):
     GAIT = GAIT
 
 
-# Ref: section 4.1: A/lambda = 0.22 and xi = 1 from the animal; f = 2 Hz (figure 7a).
+# The animal's run (sandfish.scenario.BODY_DEFAULTS; ref: section 4.1: A/lambda = 0.22 and
+# xi = 1 from the animal; f = 2 Hz, figure 7a), the defaults of every path.
+_ANIMAL = Scenario("sandfish")
 # cot_ref (our choice): P* = 50 m g v* = 1.88 W, the servo power measured at that gait in this
 # environment (3 mm LP, 1.88 W at 0.123 m/s over cycles 2-3), so the power term is 0.5 there.
-DOMAIN = Domain(body="sandfish", physics=Physics, medium="glass-3mm",
-                initial_gait=(0.22, 1.0, 2.0), control_timestep=0.02, time_limit=3.0,
+DOMAIN = Domain(body="sandfish", physics=Physics, medium=grain_name(_ANIMAL.medium_name),
+                initial_gait=(_ANIMAL.a_over_lambda, _ANIMAL.xi, _ANIMAL.frequency),
+                control_timestep=0.02, time_limit=3.0,
                 cot_ref=50.0)
 
 
@@ -108,4 +112,4 @@ _DOMAIN_ARGS = """\
 
 swim, swim_efficiently = register_tasks(
     SUITE, DOMAIN, _DOMAIN_ARGS, "P* is the 1.9 W the animal's gait draws at 2 Hz",
-    shape="tapered")
+    shape=_ANIMAL.shape)

@@ -12,30 +12,23 @@ from __future__ import annotations
 
 import mujoco as mj
 
-from sandfish import native
+from sandfish import native, scenario
 from sandfish.granular import GranularForce
 from sandfish.media import Medium
 from sandfish.stepper import ImplicitStepper
 
 __all__ = ["STEPPERS", "resolve_stepper", "make_stepper"]
 
-STEPPERS = ("auto", "native", "python")
+# the environments take the implicit steps; "mj_step" (explicit force) is for scene checks
+STEPPERS = tuple(name for name in scenario.STEPPERS if name != "mj_step")
 
 
 def resolve_stepper(stepper: str = "auto") -> str:
-    """"native" or "python": the implicit step an environment runs (the one place it is chosen).
-
-    "auto" takes the native step where its library builds and loads (else the Python one, with
-    one warning); "native" requires it (raises ``sandfish.native.NativeUnavailable``).
-    """
+    """"native" or "python": the implicit step an environment runs
+    (:func:`sandfish.scenario.resolve_stepper`, the one place it is chosen, without mj_step)."""
     if stepper not in STEPPERS:
         raise ValueError(f"stepper must be one of {', '.join(STEPPERS)}, got {stepper!r}")
-    if stepper == "native":
-        native.library()
-        return "native"
-    if stepper == "python":
-        return "python"
-    return "native" if native.load() is not None else "python"
+    return scenario.resolve_stepper(stepper)
 
 
 def make_stepper(kind: str, model: mj.MjModel, data: mj.MjData, medium: Medium,
