@@ -112,7 +112,7 @@ def test_one_second_trajectories_agree_with_python(body, shape, medium, solver):
 
 def test_simulate_uses_native_by_default_and_matches_python():
     fast = swim.simulate(cycles=0.5, transient_cycles=0.5)
-    ref = swim.simulate(cycles=0.5, transient_cycles=0.5, use_native=False)
+    ref = swim.simulate(cycles=0.5, transient_cycles=0.5, stepper="python")
     assert fast.eta == pytest.approx(ref.eta, rel=1e-7)
     assert np.max(np.abs(fast.com - ref.com)) < 1e-9
     assert fast.wall_time_s < ref.wall_time_s

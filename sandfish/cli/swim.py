@@ -1,27 +1,53 @@
-"""``sandfish swim``: simulate one swimming run in MuJoCo (or the inertia-free swimmer)."""
+"""``sandfish swim``: simulate one swimming run in MuJoCo (or the inertia-free swimmer).
+
+The options are the fields of :class:`sandfish.scenario.Scenario` (the same defaults and bounds
+as :func:`sandfish.simulate`): an option left out takes the body's default.
+"""
 
 from __future__ import annotations
 
 import json
+import os
 
 from sandfish.media import medium_names
+from sandfish.scenario import FIELDS, STEPPERS
+
+# (option, Scenario field, argparse type) in the order --help shows them
+_OPTIONS = (
+    ("--a-over-lambda", "a_over_lambda", float),
+    ("--frequency", "frequency", float),
+    ("--xi", "xi", float),
+    ("--cycles", "cycles", float),
+    ("--transient-cycles", "transient_cycles", float),
+    ("--n-segments", "n_segments", int),
+    ("--depth", "depth", float),
+    ("--dt", "dt", float),
+    ("--v-eps", "v_eps", float),
+    ("--dive-angle-deg", "dive_angle_deg", float),
+    ("--head-stress-factor", "head_stress_factor", float),
+    ("--samples-per-cycle", "samples_per_cycle", int),
+)
+
+
+def _help(field: str) -> str:
+    param = FIELDS[field]
+    default = "" if param.default is None else f"; default {param.default:g}"
+    return f"{param.doc}: {param.allowed()}{default}"
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("swim", help="simulate sand-swimming and measure eta")
-    p.add_argument("--body", default="sandfish", choices=("sandfish", "robot"))
-    p.add_argument("--medium", default="glass-3mm-lp", choices=medium_names())
+    p.add_argument("--body", default="sandfish", choices=FIELDS["body"].choices)
+    p.add_argument("--medium", default=None, choices=medium_names(),
+                   help="default glass-3mm-lp (sandfish), plastic-6mm (robot)")
     p.add_argument("--medium-file", default=None,
                    help="a medium JSON written by `sandfish dem fit` (overrides --medium)")
-    p.add_argument("--a-over-lambda", type=float, default=0.22)
-    p.add_argument("--frequency", type=float, default=2.0, help="Hz")
-    p.add_argument("--xi", type=float, default=1.0, help="periods on the body")
-    p.add_argument("--cycles", type=float, default=2.0, help="cycles averaged over")
-    p.add_argument("--transient-cycles", type=float, default=1.0)
-    p.add_argument("--shape", choices=("tapered", "uniform"), default=None)
-    p.add_argument("--n-segments", type=int, default=None)
-    p.add_argument("--depth", type=float, default=None, help="m below the free surface")
-    p.add_argument("--dt", type=float, default=None, help="s (default 1e-4)")
+    p.add_argument("--shape", choices=("tapered", "uniform", "box"), default=None,
+                   help="sandfish tapered (default) or uniform; robot box")
+    for option, field, kind in _OPTIONS:
+        p.add_argument(option, dest=field, type=kind, default=None, help=_help(field))
+    p.add_argument("--stepper", choices=STEPPERS, default="auto",
+                   help="auto (native where it loads), native, python, mj_step (plain MuJoCo)")
     p.add_argument("--inertia-free", action="store_true",
                    help="zero-net-force swimmer instead of MuJoCo dynamics")
     p.add_argument("--no-recoil", action="store_true",
@@ -31,33 +57,54 @@ def register(subparsers) -> None:
     p.set_defaults(func=_swim)
 
 
+def _check_output(path: str, option: str) -> None:
+    """ValueError naming ``option`` unless ``path`` can be written (checked before any work)."""
+    folder = os.path.dirname(os.path.abspath(path))
+    if os.path.isdir(path):
+        raise ValueError(f"{option} {path!r} is a directory, not a file")
+    if not os.path.isdir(folder):
+        raise ValueError(f"{option} {path!r}: folder {folder!r} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise ValueError(f"{option} {path!r}: folder {folder!r} is not writable")
+
+
 def _swim(args) -> int:
     from sandfish import swim
     from sandfish.cli.rft import resolve_medium
+    from sandfish.scenario import Scenario
 
-    common = dict(body=args.body, medium=resolve_medium(args), a_over_lambda=args.a_over_lambda,
-                  frequency=args.frequency, xi=args.xi, cycles=args.cycles, shape=args.shape,
-                  n_segments=args.n_segments, depth=args.depth)
     if args.no_recoil and not args.inertia_free:
         raise ValueError("--no-recoil needs --inertia-free (MuJoCo dynamics always recoil)")
-    if args.inertia_free:
-        if args.dt is not None:
-            raise ValueError("--dt applies to the MuJoCo simulation, not --inertia-free")
-        res = swim.simulate_inertia_free(recoil=not args.no_recoil, **common)
-    else:
-        kw = {} if args.dt is None else {"dt": args.dt}
-        res = swim.simulate(transient_cycles=args.transient_cycles, **common, **kw)
+    if args.inertia_free and (args.dt is not None or args.stepper != "auto"):
+        raise ValueError("--dt and --stepper apply to the MuJoCo simulation, not --inertia-free")
     if args.plot:
-        from sandfish.plots import save_figure, swim_figure
-
-        save_figure(swim_figure(res), args.plot)
+        _check_output(args.plot, "--plot")
+    fields = {field: getattr(args, field) for _, field, _ in _OPTIONS
+              if getattr(args, field) is not None}
+    medium = resolve_medium(args) if (args.medium or args.medium_file) else None
+    scenario = Scenario(body=args.body, medium=medium, shape=args.shape, stepper=args.stepper,
+                        **fields)
+    if args.inertia_free:
+        res = swim.simulate_inertia_free(scenario, recoil=not args.no_recoil)
+    else:
+        res = swim.simulate(scenario)
     if args.json:
-        print(json.dumps(res.as_dict(), sort_keys=True))
+        print(json.dumps(res.as_dict(), sort_keys=True, allow_nan=False))
     else:
         m = res.metrics()
         print(f"{res.parameters['body']} in {res.parameters['medium']}: eta = {m['eta']:.4f}, "
               f"v_x = {m['v_x'] * 100:.3f} cm/s, lambda = {m['lambda'] * 100:.2f} cm, "
               f"A/lambda fitted = {m['a_over_lambda_fitted']:.3f}, "
-              f"speed = {m['speed_per_cycle']:.3f} bl/cycle, yaw = {m['yaw_amplitude_deg']:.1f} deg"
-              + (f"; wrote {args.plot}" if args.plot else ""))
+              f"speed = {m['speed_per_cycle']:.3f} bl/cycle, "
+              f"yaw = {m['yaw_amplitude_deg']:.1f} deg", flush=True)
+    if args.plot:
+        # after the result is out: a failed plot loses nothing computed
+        from sandfish.plots import save_figure, swim_figure
+
+        try:
+            save_figure(swim_figure(res), args.plot)
+        except OSError as err:
+            raise ValueError(f"--plot {args.plot!r} could not be written: {err}") from None
+        if not args.json:
+            print(f"wrote {args.plot}")
     return 0

@@ -32,6 +32,7 @@ from sandfish.envs.steppers import make_stepper, resolve_stepper
 from sandfish.granular import DEFAULT_V_EPS, GranularForce, SegmentForces
 from sandfish.media import Medium
 from sandfish.models.spec import BodySpec
+from sandfish.scenario import mean_axis_angle
 from sandfish.stepper import DEFAULT_DT, ImplicitStepper, check_warnings
 from sandfish.validation import check_in_range
 
@@ -307,8 +308,8 @@ class SwimPhysics(mujoco.Physics):
         return float(math.atan2(math.sin(raw), math.cos(raw)))
 
     def _mean_offset(self, q) -> float:
-        seg = np.concatenate([[0.0], np.cumsum(q)])
-        return float(np.sum(seg * self._lengths) / np.sum(self._lengths))
+        """Mean-axis yaw of the body relative to its head, rad."""
+        return float(mean_axis_angle(0.0, q, self._lengths))
 
     def joint_angles(self) -> np.ndarray:
         """(N-1,) hinge angles ``joint_0 .. joint_{N-2}``, head first, rad (positive turns the
