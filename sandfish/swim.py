@@ -215,6 +215,9 @@ def simulate_inertia_free(*args, recoil: bool = True, steps_per_cycle: int = 240
     Args:
       recoil: False holds yaw and lateral motion, as the paper's RFT assumes.
       steps_per_cycle: zero-force solves per cycle, a multiple of ``samples_per_cycle``.
+    Raises:
+      ValueError: a field out of range. sandfish.stepper.SimulationError: no zero-force motion
+        was found from any start.
     """
     sc = _scenario(args, kwargs)
     if sc.dive_angle_deg != 0.0:
@@ -241,9 +244,13 @@ def simulate_inertia_free(*args, recoil: bool = True, steps_per_cycle: int = 240
                                     cycles=sc.cycles, steps_per_cycle=steps_per_cycle,
                                     depth=sc.depth, v_eps=sc.v_eps, recoil=recoil)
             break
-        except RuntimeError:
+        except RuntimeError as err:
             if scale == _START_SCALES[-1]:
-                raise
+                raise SimulationError(
+                    f"the inertia-free swimmer found no zero-force motion ({err}; tried start "
+                    f"speeds x {', '.join(map(str, _START_SCALES))}) at a_over_lambda = "
+                    f"{sc.a_over_lambda:g}, xi = {sc.xi:g}: a wave this small or this far from "
+                    f"whole periods has no well-defined swimming speed") from err
     idx = np.arange(0, run.time.size, every)[:sample_t.size]
     joints = wave.angles(run.time[idx])
     com = np.concatenate([run.com[idx], np.zeros((idx.size, 1))], axis=1)
