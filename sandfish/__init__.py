@@ -31,6 +31,7 @@ from sandfish.rft import (
     speed_per_cycle,
     wave_efficiency,
 )
+from sandfish.scenario import Scenario
 from sandfish.stepper import ImplicitStepper, SimulationError
 from sandfish.swim import SwimResult, simulate, simulate_inertia_free
 
@@ -49,6 +50,7 @@ __all__ = [
     "Medium",
     "PlanarBody",
     "Rod",
+    "Scenario",
     "SegmentForces",
     "SimulationError",
     "SwimResult",
