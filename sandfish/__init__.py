@@ -5,9 +5,11 @@ gaits, the granular force and the stable step, the swimming simulation. Subpacka
 ``sandfish.envs`` (dm-control suite), ``sandfish.experiments`` (sweeps, figures),
 ``sandfish.dem`` (soft-sphere DEM), ``sandfish.native`` (MuJoCo plugin, compiled step).
 
-Importing sandfish builds the native ``sandfish.granular`` MuJoCo plugin if it is missing or
-stale and registers it (:func:`sandfish.native.load`); where it cannot be built, one warning is
-given and the Python granular force is used.
+Importing sandfish registers the native ``sandfish.granular`` MuJoCo plugin where its installed
+library is usable (:func:`sandfish.native.load_for_mujoco`, silent); it never compiles (the
+package build does, and ``python -m sandfish.native build``). Where the library is missing,
+built for another mujoco or stale, the first use of the native path warns once, saying what to
+run, and the Python granular force is used.
 """
 
 from sandfish import native as _native
@@ -34,7 +36,7 @@ from sandfish.rft import (
 from sandfish.stepper import ImplicitStepper, SimulationError
 from sandfish.swim import SwimResult, simulate, simulate_inertia_free
 
-_native.load()
+_native.load_for_mujoco()
 
 __version__ = "0.1.0"
 

@@ -1,24 +1,37 @@
 """Native speed: the ``sandfish.granular`` MuJoCo engine plugin and the compiled implicit step.
 
 The C sources live in ``plugins/granular/`` (README there: attributes, units, defaults, how to
-open an exported scene in MuJoCo's viewer). This package compiles them against the installed
-mujoco wheel (:mod:`~sandfish.native.builder`, run by ``make install`` and, if the library is
-missing or stale, on first use), registers the plugin (:mod:`~sandfish.native.loader`), writes
-MJCF that carries it (:mod:`~sandfish.native.scene`), steps it implicitly in C
-(:mod:`~sandfish.native.stepper`) and runs many rollouts on threads
-(:mod:`~sandfish.native.batch`). Where gcc or the headers are missing, :func:`load` warns once
-and returns None, and :func:`sandfish.swim.simulate` uses the Python path.
+open an exported scene in MuJoCo's viewer) and ship in the wheel (:data:`SOURCE_DIR`). The
+package build (``setup.py``, for a wheel and ``pip install -e .``) compiles them against the
+mujoco wheel's headers (:mod:`~sandfish.native.builder`; ``python -m sandfish.native build`` on
+demand; importing sandfish never compiles). This package registers the plugin
+(:mod:`~sandfish.native.loader`), writes MJCF that carries it (:mod:`~sandfish.native.scene`),
+steps it implicitly in C (:mod:`~sandfish.native.stepper`) and runs many rollouts on threads
+(:mod:`~sandfish.native.batch`). Where the library is missing, built for another mujoco or
+stale, :func:`load` warns once (saying what to run) and returns None, and
+:func:`sandfish.swim.simulate` uses the Python path; ``SANDFISH_STEPPER`` (auto, native,
+python) chooses for the whole process.
 """
 
-from sandfish.native.builder import BuildError, build, library_path
+from sandfish.native.builder import (
+    SOURCE_DIR,
+    BuildError,
+    LibraryNotReady,
+    build,
+    installed_library,
+    library_path,
+    plugin_sources,
+)
 from sandfish.native.loader import (
-    DISABLE_ENV,
     PLUGIN_NAME,
+    STEPPER_ENV,
+    STEPPERS,
     NativeUnavailable,
     available,
     library,
     load,
     load_for_mujoco,
+    stepper_setting,
 )
 
 # Loaded on first use, so ``import sandfish.native`` (and MuJoCo's plugin entry point) stays
@@ -40,11 +53,14 @@ def __getattr__(name):
 
 
 __all__ = [
-    "DISABLE_ENV",
     "INSTANCE_NAME",
     "PLUGIN_NAME",
     "SOLVERS",
+    "SOURCE_DIR",
+    "STEPPERS",
+    "STEPPER_ENV",
     "BuildError",
+    "LibraryNotReady",
     "NativeImplicitStepper",
     "NativeUnavailable",
     "add_plugin",
@@ -53,10 +69,13 @@ __all__ = [
     "granular_generalized",
     "granular_model",
     "granular_xml",
+    "installed_library",
     "library",
     "library_path",
     "load",
     "load_for_mujoco",
     "plugin_attributes",
+    "plugin_sources",
     "rollout_batch",
+    "stepper_setting",
 ]
