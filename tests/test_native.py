@@ -2,7 +2,8 @@
 
 Forces, stiffness, per-segment vectors at seeded random states of both bodies (planar and free
 root, states straddling the bed surface, segments at rest); trajectories; checks and errors;
-the threaded batch; the fallback where the plugin cannot be built.
+the threaded batch; SANDFISH_STEPPER and the fallback where the library is missing, built for
+another mujoco or stale.
 """
 
 from __future__ import annotations
@@ -11,8 +12,10 @@ import copy
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -243,20 +246,103 @@ def test_attribute_defaults_and_python_side_checks():
         native.add_plugin(xml, native.plugin_attributes("glass-3mm-lp", 0.07))
 
 
-def test_fallback_to_python_with_a_warning_where_native_is_unavailable():
-    # the warning comes once, at `import sandfish` (which loads the plugin) or at first use
-    code = ("import warnings\n"
-            "with warnings.catch_warnings(record=True) as w:\n"
-            "    warnings.simplefilter('always')\n"
-            "    import sandfish.swim as s\n"
-            "    r = s.simulate('robot', 'plastic-6mm', 0.2, 2.0, cycles=0.5,"
-            " transient_cycles=0.0)\n"
-            "print(r.eta > 0, any('using the Python granular force' in str(x.message)"
-            " for x in w))\n")
-    env = dict(os.environ, **{native.DISABLE_ENV: "1"})
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                         timeout=120, check=True)
-    assert out.stdout.split() == ["True", "True"]
+def _package_copy(tmp_path, checkout_sources=False):
+    """A copy of the sandfish package (Python files only, no library) under tmp_path, as an
+    installed wheel has it (csrc/), or with a checkout's plugins/granular/ beside it."""
+    root = tmp_path / "tree"
+    src = Path(native.__file__).resolve().parents[1]
+    shutil.copytree(src, root / "sandfish", ignore=shutil.ignore_patterns(
+        "__pycache__", "*.so", "*.tmp"))
+    dest = root / "plugins" / "granular" if checkout_sources else \
+        root / "sandfish" / "native" / "csrc"
+    shutil.copytree(native.SOURCE_DIR, dest)
+    return root
+
+
+def _run(code, root=None, **env):
+    full = dict(os.environ, **env)
+    if root is not None:
+        full["PYTHONPATH"] = str(root)
+    return subprocess.run([sys.executable, "-c", code], env=full, capture_output=True,
+                          text=True, timeout=300, check=False, cwd=root)
+
+
+_SIMULATE = ("import warnings\n"
+             "with warnings.catch_warnings(record=True) as w:\n"
+             "    warnings.simplefilter('always')\n"
+             "    import sandfish.swim as s\n"
+             "    r = s.simulate('robot', 'plastic-6mm', 0.2, 2.0, cycles=0.5,"
+             " transient_cycles=0.0)\n"
+             "import sandfish.native as n\n"
+             "print(r.eta > 0, n.available())\n"
+             "print('|'.join(str(x.message) for x in w if x.category is RuntimeWarning))\n")
+
+
+def test_stepper_python_disables_the_plugin_without_a_warning():
+    out = _run(_SIMULATE, SANDFISH_STEPPER="python")
+    assert out.returncode == 0, out.stderr
+    ok, warned = out.stdout.splitlines()
+    assert ok.split() == ["True", "False"] and warned == ""
+
+
+def test_missing_library_falls_back_with_one_warning_and_import_never_compiles(tmp_path):
+    root = _package_copy(tmp_path)
+    out = _run(_SIMULATE, root, CC=str(tmp_path / "no-compiler-here"))
+    assert out.returncode == 0, out.stderr
+    ok, warned = out.stdout.splitlines()
+    assert ok.split() == ["True", "False"]
+    assert warned.count("using the Python granular force") == 1
+    assert "not built" in warned and "python -m sandfish.native build" in warned
+    assert not list((root / "sandfish").rglob("*.so"))  # nothing was compiled
+    # sandfish plugin-path: one line, exit 2
+    cli = _run("from sandfish.cli import main; raise SystemExit(main(['plugin-path']))", root)
+    assert cli.returncode == 2 and cli.stdout == ""
+    assert len(cli.stderr.strip().splitlines()) == 1 and "not built" in cli.stderr
+    # python -m sandfish.native build builds it for the packaged sources, then it is used
+    built = _run("from sandfish.native.__main__ import main; raise SystemExit(main())", root)
+    assert built.returncode == 0, built.stderr
+    lib = Path(built.stdout.strip())
+    assert lib.parent == root / "sandfish" / "native" and lib.is_file()
+    again = _run(_SIMULATE, root)
+    assert again.stdout.splitlines() == ["True True", ""]
+    cli = _run("from sandfish.cli import main; raise SystemExit(main(['plugin-path']))", root)
+    assert cli.returncode == 0 and cli.stdout.strip() == str(lib)
+
+
+def test_library_of_another_mujoco_or_stale_sources_is_refused_saying_why(tmp_path):
+    root = _package_copy(tmp_path, checkout_sources=True)
+    code = "import sandfish.native as n; print(n.SOURCE_DIR); n.load()"
+    lib = native.installed_library()
+    other = lib.name.replace(f"mujoco{mujoco.__version__}-", "mujoco3.9.9-")
+    shutil.copy2(lib, root / "sandfish" / "native" / other)
+    out = _run(code, root)
+    assert out.stdout.strip() == str(root / "plugins" / "granular")  # the checkout's sources
+    assert f"built for mujoco 3.9.9, but mujoco {mujoco.__version__} is installed" in out.stderr
+    (root / "sandfish" / "native" / other).unlink()
+    shutil.copy2(lib, root / "sandfish" / "native" / lib.name)
+    assert _run(code, root).stderr == ""  # current: loads silently
+    with open(root / "plugins" / "granular" / "granular.c", "a") as f:
+        f.write("\n/* edited */\n")
+    out = _run(code, root)
+    assert "is stale: the C sources in" in out.stderr and "make install" in out.stderr
+    strict = _run(code, root, SANDFISH_STEPPER="native")
+    assert strict.returncode != 0 and "SANDFISH_STEPPER=native requires it" in strict.stderr
+
+
+def test_bad_stepper_value_is_an_error_at_load_but_import_mujoco_still_works():
+    out = _run("import mujoco, sandfish.native as n; print('imported'); n.load()",
+               SANDFISH_STEPPER="fast")
+    assert out.stdout.strip() == "imported" and out.returncode != 0
+    assert ("ValueError: SANDFISH_STEPPER must be one of auto, native, python, got 'fast'"
+            in out.stderr)
+
+
+def test_sources_compile_without_warnings(tmp_path):
+    path = native.build(force=True, out_dir=tmp_path, extra_flags=("-Werror",))
+    assert path.name == native.library_path().name and path.is_file()
+    assert native.SOURCE_DIR == Path(__file__).resolve().parents[1] / "plugins" / "granular"
+    assert [p.name for p in native.plugin_sources()] == [
+        "granular.c", "stepper.c", "granular.h", "granular_law.h"]
 
 
 def test_build_error_is_clear_and_keeps_the_library(tmp_path):

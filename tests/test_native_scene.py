@@ -12,6 +12,7 @@ import pytest
 
 from sandfish import models, native, swim
 from sandfish.media import get_medium
+from sandfish.models.export import export_files
 from sandfish.native.explicit import explicit_swim
 from sandfish.native.export import (
     SCENE_TIMESTEP,
@@ -36,6 +37,12 @@ def test_every_scene_compiles_from_its_folder_with_the_medium_and_timestep(body,
     assert f'key="z_surface" value="{spec.burial_depth!r}"' in text
 
 
+def test_scene_texts_are_the_plugin_scenes_of_sandfish_export():
+    files = export_files()
+    for rel, text in scene_granular_files().items():
+        assert files[rel] == text
+
+
 def _steps(model, data, n):
     ctrl = 0.4 * np.sin(np.arange(model.nu))
     for _ in range(n):
@@ -46,7 +53,7 @@ def _steps(model, data, n):
 
 def test_exported_scene_reloads_from_its_xml_alone_and_reproduces_the_trajectory(tmp_path):
     paths = export_granular_scenes(tmp_path, with_models=True)
-    scene = next(p for p in paths if p.name == "scene_granular_tapered.xml")
+    scene = next(p for p in paths if p.name == "scene_tapered.xml")
     lib = native.library().path
     code = textwrap.dedent(f"""
         import mujoco, numpy as np
@@ -82,7 +89,7 @@ def test_exported_scene_reloads_from_its_xml_alone_and_reproduces_the_trajectory
 
 def test_exported_sandfish_scene_is_stable_in_mj_step_at_rest_and_after_a_jump(tmp_path):
     export_granular_scenes(tmp_path, with_models=True)
-    m = mujoco.MjModel.from_xml_path(str(tmp_path / "sandfish/scene_granular_tapered.xml"))
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "sandfish/scene_tapered.xml"))
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
     for k in range(int(round(0.04 / m.opt.timestep))):

@@ -11,7 +11,8 @@ import argparse
 import importlib
 import sys
 
-_COMMAND_MODULES = ("rft", "demo", "swim", "sweep", "export", "dem", "figure", "reproduce", "bench")
+_COMMAND_MODULES = ("rft", "demo", "swim", "sweep", "export", "dem", "figure", "reproduce", "bench",
+                    "plugin_path")
 
 
 class _OneLineParser(argparse.ArgumentParser):
