@@ -9,11 +9,17 @@ export MUJOCO_GL ?= egl
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml
+# pip install -e compiles the native plugin (setup.py); `python -m sandfish.native build`
+# recompiles it when a plugin source changed, or when pip's isolated build saw another mujoco
+# than the venv's (a no-op when it is fresh).
+$(VENV)/.pip-installed: pyproject.toml setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --upgrade pip
 	$(BIN)/pip install -e '.[test]'
-	$(BIN)/python -m sandfish.native
+	touch $@
+
+$(STAMP): $(VENV)/.pip-installed $(wildcard plugins/granular/*.c plugins/granular/*.h)
+	$(BIN)/python -m sandfish.native build
 	touch $(STAMP)
 
 demo: $(STAMP)
