@@ -84,7 +84,7 @@ def export_files(body: str | None = None, *, medium=None, n_segments: int | None
         default_n = C.SANDFISH_SEGMENTS if name == "sandfish" else C.ROBOT_SEGMENTS
         if (shape is None and n_segments in (None, default_n) and root == "planar"
                 and med.name == SCENE_MEDIUM[name]):  # the paper's bodies: the README's
-            listed = sorted([*folder, "README.md"])
+            listed = sorted(folder)
             dt = SCENE_TIMESTEP[name]
             folder["README.md"] = (sandfish_readme(*specs, listed, med.name, dt)
                                    if name == "sandfish" else
