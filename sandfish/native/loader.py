@@ -101,8 +101,9 @@ def library() -> ctypes.CDLL:
                 _state["lib"] = _load()
             except (NativeUnavailable, OSError) as err:
                 _state["error"] = NativeUnavailable(str(err))
-                try:
-                    _state["retry"] = library_path()
+                try:  # retried once the expected library exists (not if it failed to load)
+                    expected = library_path()
+                    _state["retry"] = None if expected.is_file() else expected
                 except BuildError:
                     _state["retry"] = None
         if "error" in _state:
@@ -135,8 +136,15 @@ def load(warn: bool = True) -> ctypes.CDLL | None:
 
 
 def available() -> bool:
-    """Whether the native plugin is loaded (or loads now) in this process; never warns."""
-    return load(warn=False) is not None
+    """Whether the native plugin is loaded (or loads now) in this process; never warns.
+
+    Raises:
+      ValueError: ``SANDFISH_STEPPER`` has a value other than auto, native, python.
+    """
+    try:
+        return load(warn=False) is not None
+    except NativeUnavailable:  # SANDFISH_STEPPER=native
+        return False
 
 
 def load_for_mujoco() -> None:
