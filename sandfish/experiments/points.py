@@ -141,6 +141,10 @@ def _run_simulate(p: dict, seed: int) -> dict:
     return _swim_metrics(swim.simulate(scenario), scenario)
 
 
+# A Kind.sources entry naming the native plugin's C sources (wherever the package keeps them).
+PLUGIN_SOURCES = "native-plugin-sources"
+
+
 # modules a swimming point's results depend on (the store recomputes a point when they change)
 _SWIM_SOURCES = ("sandfish.scenario", "sandfish.measurement", "sandfish.swim", "sandfish.models",
                  "sandfish.granular", "sandfish.kinematics", "sandfish.media",
@@ -157,7 +161,7 @@ KINDS: dict[str, Kind] = {
     "simulate": Kind("simulate", _SIMULATE_PARAMS, _run_simulate, _resolve_body_defaults,
                      seeded=True, module="sandfish.swim", precheck=_scenario,
                      sources=_SWIM_SOURCES + ("sandfish.stepper", "sandfish.native",
-                                              "path:plugins/granular", "sandfish.rft"),
+                                              PLUGIN_SOURCES, "sandfish.rft"),
                      doc="sandfish.swim.simulate: the MuJoCo swimmer"),
 }
 
@@ -181,17 +185,11 @@ def kind_available(name: str) -> bool:
     return True
 
 
-_REPO = Path(__file__).resolve().parents[2]
-_SOURCE_SUFFIXES = (".py", ".c", ".cc", ".cpp", ".h", ".hpp", ".xml", "CMakeLists.txt")
-
-
 def _source_files(module: str) -> list[Path]:
-    if module.startswith("path:"):  # a folder of the checkout (e.g. native plugin sources)
-        root = _REPO / module[5:]
-        if not root.is_dir():
-            return []
-        return sorted(p for p in root.rglob("*") if p.is_file() and p.name.endswith(
-            _SOURCE_SUFFIXES))
+    if module == PLUGIN_SOURCES:
+        from sandfish.native import plugin_sources
+
+        return sorted(plugin_sources())
     spec = importlib.util.find_spec(module)
     if spec is None or spec.origin is None:
         return []
