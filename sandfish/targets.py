@@ -26,9 +26,9 @@ _FIELDS = {"value", "error", "unit", "source", "text"}
 class Target:
     """One number of the paper.
 
-    ``value``: a float (an int for counts), or ``(lo, hi)`` for a range; ``error``: the paper's +- (same unit), or
-    ``None``; ``unit``: see the module docstring; ``source``: where in the paper; ``text``: what
-    it is, with the paper's unit where the value was converted to SI.
+    ``value``: a float (an int for counts), or ``(lo, hi)`` for a range; ``error``: the paper's
+    +- (same unit), or ``None``; ``unit``: see the module docstring; ``source``: where in the
+    paper; ``text``: what it is, with the paper's unit where the value was converted to SI.
     """
 
     key: str

@@ -10,6 +10,9 @@ def register(subparsers) -> None:
     p.add_argument("--quick", action="store_true", help="the coarse grid (minutes on 2 cores)")
     p.add_argument("--figures", default="docs/figures", help="folder for the figures")
     p.add_argument("--out", default="REPRODUCTION.md", help="the report")
+    p.add_argument("--dem-summary", default=None,
+                   help="the DEM summary to report (default: docs/dem/summary.json beside the "
+                        "report, i.e. in its repository)")
     p.add_argument("--no-speedup", action="store_true",
                    help="skip measuring the 1 -> 2 worker speed-up")
     add_executor_args(p)
@@ -23,6 +26,6 @@ def _reproduce(args) -> int:
     with open_executor(args.executor, workers=args.workers, scheduler=args.scheduler) as ex:
         path = reproduce(quick=args.quick, store=args.store, figures_dir=args.figures,
                          out=args.out, executor=ex, progress=not args.no_progress,
-                         speedup=not args.no_speedup)
+                         speedup=not args.no_speedup, dem_summary=args.dem_summary)
     print(f"wrote {path} and the figures in {args.figures}")
     return 0

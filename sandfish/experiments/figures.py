@@ -25,23 +25,30 @@ from sandfish.experiments.config import config_from_dict
 from sandfish.experiments.points import UnsupportedParameter
 from sandfish.experiments.runner import KindUnavailable, run_sweep
 from sandfish.experiments.store import write_table
+from sandfish.targets import target
 
 __all__ = ["FIGURES", "FIGURE_NAMES", "FigureSpec", "FigureResult", "build_figure",
            "figure_sweeps"]
 
-# Ref: section 3 and figure 1: the animal's kinematics used by the RFT and the simulation.
-ANIMAL_A_OVER_LAMBDA = 0.22
-# Ref: figure 5 caption: the robot at A/lambda = 0.2; figure 5b at f = 2 Hz; figure 6b/7b at
-# f = 0.5 Hz; figure 7c/d at A/lambda = 0.22 (caption) with f = 2 Hz (sandfish), 0.5 Hz (robot).
-ROBOT_A_OVER_LAMBDA = 0.2
-# Ref: figure 6a caption: simulation at f = 4 Hz; figure 7a: f = 2 Hz.
-# Ref: figures 1e/6a/7a: RFT band between flat head (1) and 30 % of the maximum head drag.
-HEAD_DRAGS = (1.0, 0.3)
-# Ref: section 5 / figure 6a: the net force on each body element scaled by 0.5.
-THRUST_SCALE = 0.5
-# Ref: section 7: head stress 1.5 x that on the body at a 22 degree dive.
-DIVE_ANGLE_DEG, DIVE_HEAD_STRESS = 22.0, 1.5
-TAPERED_DIVE = round(0.3 * DIVE_HEAD_STRESS, 12)  # the tapered head's drag, 1.5 x
+# The paper's conditions, from sandfish/data/paper_targets.toml (each entry names its source).
+# Section 3 and figure 1: the animal's kinematics used by the RFT and the simulation.
+ANIMAL_A_OVER_LAMBDA = target("rft.a_over_lambda").value
+# Figure 5: the robot at A/lambda = 0.2; figure 5b at f = 2 Hz; figures 6b/7b/7d at f = 0.5 Hz;
+# figures 7c/d at A/lambda = 0.22 with f = 2 Hz (sandfish, figure 7a's), 0.5 Hz (robot).
+ROBOT_A_OVER_LAMBDA = target("robot.a_over_lambda").value
+ROBOT_FREQUENCY = target("robot.frequency").value
+ROBOT_N_FREQUENCY = target("robot.n_sweep_frequency").value
+SANDFISH_FREQUENCY = target("sim.frequency").value
+XI_SWEEP_A_OVER_LAMBDA = target("robot.xi_sweep_a_over_lambda").value
+# Ref: figure 6a caption: simulation at f = 4 Hz.
+# Figures 1e/6a/7a: RFT band between flat head (1) and 30 % of the maximum head drag.
+HEAD_DRAGS = (1.0, target("rft.head_drag_reduced").value)
+# Sections 5, 7 / figure 6a: the net force on each body element scaled by 0.5.
+THRUST_SCALE = target("rft.thrust_scale").value
+# Section 7: head stress 1.5 x that on the body at a 22 degree dive.
+DIVE_ANGLE_DEG = target("rft.dive_angle").value
+DIVE_HEAD_STRESS = target("rft.dive_head_stress").value
+TAPERED_DIVE = round(HEAD_DRAGS[1] * DIVE_HEAD_STRESS, 12)  # the tapered head's drag, 1.5 x
 # Ref: section 4.2: 7 segments 4 x 3 x 3.7 cm; the continuous robot for the RFT (figure 5b).
 ROBOT_RFT_BODY = {"body_length": 0.28, "body_height": 0.037, "body_width": 0.03}
 
@@ -108,7 +115,7 @@ def _fig5b(quick):
                       **ROBOT_RFT_BODY},
              "grid": {"a_over_lambda": [ROBOT_A_OVER_LAMBDA]}},
             *_sim("robot-n", quick, {"body": "robot", "a_over_lambda": ROBOT_A_OVER_LAMBDA,
-                                     "frequency": 2.0}, {"n_segments": n})]
+                                     "frequency": ROBOT_N_FREQUENCY}, {"n_segments": n})]
 
 
 def _fig6a(quick):
@@ -120,24 +127,25 @@ def _fig6a(quick):
 def _robot_a(quick):
     a = _grid(quick, (0.1, 0.15, 0.2, 0.25, 0.3, 0.35),
               (0.05, 0.1, 0.15, 0.18, 0.2, 0.22, 0.24, 0.26, 0.28, 0.3, 0.35, 0.4, 0.45))
-    return _sim("robot-a", quick, {"body": "robot", "frequency": 0.5}, {"a_over_lambda": a})
+    return _sim("robot-a", quick, {"body": "robot", "frequency": ROBOT_FREQUENCY},
+                {"a_over_lambda": a})
 
 
 def _fig7a(quick):
     return [*_rft_eta_curves(),
-            *_sim("sandfish-a-2hz", quick, {"body": "sandfish", "frequency": 2.0},
+            *_sim("sandfish-a-2hz", quick, {"body": "sandfish", "frequency": SANDFISH_FREQUENCY},
                   {"shape": ["tapered", "uniform"], "a_over_lambda": _a_grid(quick)})]
 
 
 def _fig7c(quick):
-    return _sim("sandfish-xi", quick, {"body": "sandfish", "frequency": 2.0,
-                                       "a_over_lambda": ANIMAL_A_OVER_LAMBDA},
+    return _sim("sandfish-xi", quick, {"body": "sandfish", "frequency": SANDFISH_FREQUENCY,
+                                       "a_over_lambda": XI_SWEEP_A_OVER_LAMBDA},
                 {"xi": _xi_grid(quick)})
 
 
 def _fig7d(quick):
-    return _sim("robot-xi", quick, {"body": "robot", "frequency": 0.5,
-                                    "a_over_lambda": ANIMAL_A_OVER_LAMBDA},
+    return _sim("robot-xi", quick, {"body": "robot", "frequency": ROBOT_FREQUENCY,
+                                    "a_over_lambda": XI_SWEEP_A_OVER_LAMBDA},
                 {"xi": _xi_grid(quick)})
 
 
@@ -147,14 +155,15 @@ def _dive(quick):
     a = ANIMAL_A_OVER_LAMBDA
     return [
         {"name": "dive-rft", "base": {"kind": "rft", "a_over_lambda": a},
-         "grid": {"head_drag": [1.0, DIVE_HEAD_STRESS, 0.3, TAPERED_DIVE]}},
+         "grid": {"head_drag": [1.0, DIVE_HEAD_STRESS, HEAD_DRAGS[1], TAPERED_DIVE]}},
         {"name": "dive-if", "base": {"kind": "inertia_free", "body": "sandfish",
-                                     "a_over_lambda": a, "frequency": 2.0},
+                                     "a_over_lambda": a, "frequency": SANDFISH_FREQUENCY},
          "grid": {"shape": ["tapered", "uniform"],
-                  "head_drag": [0.3, TAPERED_DIVE, 1.0, DIVE_HEAD_STRESS]}},
+                  "head_drag": [HEAD_DRAGS[1], TAPERED_DIVE, 1.0, DIVE_HEAD_STRESS]}},
         *[{"name": f"dive-sim-{tag}",
            "base": {"kind": "simulate", "body": "sandfish", "a_over_lambda": a,
-                    "frequency": 2.0, "cycles": 2.0, "transient_cycles": 1.0, **cond},
+                    "frequency": SANDFISH_FREQUENCY, "cycles": 2.0, "transient_cycles": 1.0,
+                    **cond},
            "grid": {"shape": ["tapered", "uniform"]}}
           for tag, cond in (("level", level), ("22deg", dive))],
     ]

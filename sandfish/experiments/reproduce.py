@@ -10,13 +10,19 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from sandfish.experiments import analysis
 from sandfish.experiments.config import config_from_dict
-from sandfish.experiments.figures import FIGURE_NAMES, build_figure
-from sandfish.experiments.panels import dive_values
-from sandfish.experiments.reproduction import EXTRA_SWEEPS, measure, render
+from sandfish.experiments.figures import (
+    DIVE_ANGLE_DEG,
+    DIVE_HEAD_STRESS,
+    FIGURE_NAMES,
+    build_figure,
+)
+from sandfish.experiments.reproduction import render
+from sandfish.experiments.results import DEM_SUMMARY, EXTRA_SWEEPS, compute, load_dem_summary
 from sandfish.experiments.runner import run_sweep
+from sandfish.experiments.verdicts import NOT_YET, judge
 from sandfish.io import write_json_atomic, write_text_atomic
+from sandfish.targets import target
 
 __all__ = ["reproduce"]
 
@@ -24,31 +30,30 @@ TIMING_FILE = "reproduce-timing.json"
 
 
 def _fmt(x, d=3):
-    return "not yet measured" if x is None or not math.isfinite(x) else f"{x:.{d}f}"
+    return NOT_YET if x is None or not math.isfinite(x) else f"{x:.{d}f}"
 
 
-def _summary(data, speedup) -> list[str]:
+def _summary(results, speedup) -> list[str]:
     out = []
-    for label, name, where, paper in (
-            ("tapered sandfish", "sandfish-a-2hz", {"shape": "tapered"},
-             "0.23 +- 0.01, 0.41 +- 0.01 bl/cycle"),
-            ("robot", "robot-a", {}, "0.24 +- 0.01, 0.28 +- 0.01 bl/cycle")):
+    for label, section, prefix in (("tapered sandfish", "sandfish", "sim"),
+                                   ("robot", "robot", "robot")):
+        paper = (f"{target(prefix + '.a_opt').quote()}, "
+                 f"{target(prefix + '.speed_per_cycle_max').quote()} bl/cycle")
         for tag, model in (("sim", "MuJoCo simulation"), ("if", "inertia-free")):
-            x, y = analysis.series(data.get(f"{name}-{tag}", []), "a_over_lambda",
-                                   "speed_per_cycle", **where)
-            a, s = analysis.cubic_peak(x, y) if x.size >= 4 else (math.nan, math.nan)
-            out.append(f"- Optimum, {label} ({model}): A/lambda = {_fmt(a)}, max speed "
-                       f"{_fmt(s)} bl/cycle (paper {paper}).")
-    for name, label in (("sandfish-xi", "sandfish"), ("robot-xi", "robot")):
+            r = results[section][tag]
+            out.append(f"- Optimum, {label} ({model}): A/lambda = {_fmt(r['a_opt'])}, max speed "
+                       f"{_fmt(r['speed_max'])} bl/cycle (paper {paper}).")
+    near = target("robot.xi_fastest").quote()
+    for section, label in (("animal", "sandfish"), ("robot", "robot")):
         for tag, model in (("sim", "MuJoCo simulation"), ("if", "inertia-free")):
-            x, y = analysis.series(data.get(f"{name}-{tag}", []), "xi", "speed_per_cycle")
-            best = float(x[y.argmax()]) if x.size else math.nan
-            out.append(f"- Fastest xi, {label} ({model}): {_fmt(best, 2)} on the grid "
-                       "(paper: near 1).")
-    for label, lvl, dv in dive_values(data):
-        out.append(f"- Dive 22 deg, head stress 1.5 x, {label}: eta {lvl:.3f} -> {dv:.3f}, "
-                   f"{100 * (1 - dv / lvl):.1f} % lower (paper: RFT about 15 %, simulation "
-                   "about 16 %).")
+            out.append(f"- Fastest xi, {label} ({model}): "
+                       f"{_fmt(results[section][tag]['fastest_xi'], 2)} on the grid "
+                       f"(paper: near {near}).")
+    p_rft, p_sim = target("rft.dive_eta_reduction"), target("sim.dive_speed_reduction")
+    for label, d in results["dive"].items():
+        out.append(f"- Dive {DIVE_ANGLE_DEG:g} deg, head stress {DIVE_HEAD_STRESS:g} x, {label}: "
+                   f"eta {d['level']:.3f} -> {d['dive']:.3f}, {d['reduction']:.1f} % lower (paper: "
+                   f"RFT about {p_rft.quote()} %, simulation about {p_sim.quote()} %).")
     if speedup:
         t1, t2 = speedup[1], speedup[2]
         out.append(f"- Sweep speed-up from 1 to 2 local workers: {t1 / t2:.2f} x "
@@ -104,8 +109,15 @@ def _meta(quick, timing, missing) -> list[str]:
 
 
 def reproduce(*, quick: bool = False, store="out/store", figures_dir="docs/figures",
-              out="REPRODUCTION.md", executor=None, progress=True, speedup=True) -> Path:
-    """Build every figure into ``figures_dir`` and write ``out``; returns its path."""
+              out="REPRODUCTION.md", executor=None, progress=True, speedup=True,
+              dem_summary=None) -> Path:
+    """Build every figure into ``figures_dir`` and write ``out``; returns its path.
+
+    ``dem_summary``: the DEM summary (``make reproduce-dem``) to report; by default
+    ``docs/dem/summary.json`` in the repository that holds ``out`` (REPRODUCTION.md sits at the
+    repository root), whatever the working directory. Its absence leaves the DEM targets
+    "not yet measured".
+    """
     t0 = time.perf_counter()
     data, missing, computed = {}, {}, 0
     for name in FIGURE_NAMES:
@@ -131,6 +143,9 @@ def reproduce(*, quick: bool = False, store="out/store", figures_dir="docs/figur
 
         times = measure_speedup(6 if quick else 12)
         times["load"] = os.getloadavg()[0]
-    lines = measure(data, quick)
-    text = render(lines, summary=_summary(data, times), meta=_meta(quick, timing, missing))
+    if dem_summary is None:
+        dem_summary = Path(out).resolve().parent / DEM_SUMMARY
+    results = compute(data, load_dem_summary(dem_summary))
+    text = render(judge(results), summary=_summary(results, times),
+                  meta=_meta(quick, timing, missing))
     return write_text_atomic(out, text)
