@@ -6,9 +6,9 @@
 * :mod:`~sandfish.experiments.store`: one record per finished point; table + sidecar.
 * :mod:`~sandfish.experiments.runner`: :func:`run_sweep` (resumable, progress bar).
 * :mod:`~sandfish.experiments.figures`: the paper's panels from sweep rows.
-* :mod:`~sandfish.experiments.results`: every number REPRODUCTION.md reports, from the rows;
-  :mod:`~sandfish.experiments.verdicts`: those beside the paper's (sandfish/data/paper_targets.toml);
-  :mod:`~sandfish.experiments.reproduction`: the Markdown.
+* :mod:`~sandfish.experiments.results`: every number REPRODUCTION.md reports, from the rows.
+* :mod:`~sandfish.experiments.verdicts`: those beside the paper's (:mod:`sandfish.targets`).
+* :mod:`~sandfish.experiments.reproduction`: REPRODUCTION.md as Markdown.
 """
 
 from sandfish.experiments.config import (
