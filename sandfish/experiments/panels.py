@@ -19,19 +19,36 @@ import numpy as np  # noqa: E402
 
 from sandfish import rft  # noqa: E402
 from sandfish.experiments import analysis  # noqa: E402
+from sandfish.experiments.figures import (  # noqa: E402
+    ANIMAL_A_OVER_LAMBDA,
+    DIVE_ANGLE_DEG,
+    DIVE_HEAD_STRESS,
+    HEAD_DRAGS,
+    ROBOT_A_OVER_LAMBDA,
+    ROBOT_FREQUENCY,
+    ROBOT_N_FREQUENCY,
+    SANDFISH_FREQUENCY,
+    THRUST_SCALE,
+    XI_SWEEP_A_OVER_LAMBDA,
+)
 from sandfish.media import TABLE_S2  # noqa: E402
 from sandfish.plots import save_figure  # noqa: E402
+from sandfish.targets import target  # noqa: E402
 
 __all__ = ["save", "fig1d", "fig1e", "fig5a", "fig5b", "fig6a", "fig6b", "fig7a", "fig7b",
            "fig7c", "fig7d", "dive"]
 
 SHAPE_COLOURS = {"tapered": "darkblue", "uniform": "darkturquoise"}
 ROBOT_COLOUR = "royalblue"
-# Ref: section 2 / figure 6a, 7a: animal A/lambda 0.25 +- 0.07, eta 0.53 +- 0.16 (6a cross),
-# 0.54 +- 0.13 (text, figure 1e), speed 0.39 +- 0.1 bl/cycle (7a cross).
-ANIMAL = {"a": (0.25, 0.07), "eta_6a": (0.53, 0.16), "eta": (0.54, 0.13), "speed": (0.39, 0.1)}
-# Ref: figure 5a: robot eta 0.34 +- 0.03 (experiment), 0.36 +- 0.02 (simulation).
-ROBOT_PAPER = {"experiment": (0.34, 0.03), "simulation": (0.36, 0.02)}
+# The paper's reference values (value, error), from sandfish/data/paper_targets.toml: the
+# animal (section 2, figures 1e, 6a, 7a) and the robot (figure 5a).
+ANIMAL = {name: (target(key).value, target(key).error) for name, key in (
+    ("a", "animal.a_over_lambda"), ("eta_6a", "animal.eta_fig6a"), ("eta", "animal.eta"),
+    ("speed", "animal.speed_per_cycle"))}
+ROBOT_PAPER = {"experiment": (target("robot.eta_experiment").value,
+                              target("robot.eta_experiment").error),
+               "simulation": (target("robot.eta_simulation").value,
+                              target("robot.eta_simulation").error)}
 
 
 def save(fig, path) -> None:
@@ -68,14 +85,14 @@ def _finish(fig, ax, title, quick, legend_loc="best"):
 def _rft_band(ax, data, key, medium_tag="lp"):
     band = _rows(data, f"rft-{medium_tag}-band")
     if band:
-        a, lo = analysis.series(band, "a_over_lambda", key, head_drag=1.0)
-        _, hi = analysis.series(band, "a_over_lambda", key, head_drag=0.3)
+        a, lo = analysis.series(band, "a_over_lambda", key, head_drag=HEAD_DRAGS[0])
+        _, hi = analysis.series(band, "a_over_lambda", key, head_drag=HEAD_DRAGS[1])
         ax.fill_between(a, lo, hi, color="pink", alpha=0.7,
-                        label="RFT: flat head .. 30% head drag")
+                        label=f"RFT: flat head .. {100 * HEAD_DRAGS[1]:.0f}% head drag")
     half = _rows(data, f"rft-{medium_tag}-half")
     if half:
         a, v = analysis.series(half, "a_over_lambda", key)
-        ax.plot(a, v, color="red", lw=1.5, label="RFT, body force x 0.5")
+        ax.plot(a, v, color="red", lw=1.5, label=f"RFT, body force x {THRUST_SCALE:g}")
 
 
 def _animal_cross(ax, y_key):
@@ -97,7 +114,7 @@ def fig1d(data, quick):
                     label=f"RFT flat head, {row['medium'][-2:].upper()} (eta {row['eta']:.2f})")
     eta, deta = ANIMAL["eta"]
     ax.fill_between(f, (eta - deta) * f, (eta + deta) * f, color="0.85",
-                    label="animal slope (paper): 0.54 +- 0.13")
+                    label=f"animal slope (paper): {target('animal.eta').quote()}")
     for tag, style in (("sim", dict(ls="--", marker="^")), ("if", dict(ls=":", marker="s",
                                                                         mfc="none"))):
         rows = _rows(data, f"sandfish-f-{tag}")
@@ -115,7 +132,8 @@ def fig1d(data, quick):
     ax.set_ylabel(r"$v_x/\lambda$ (1/s)")
     ax.set_xlim(0, 4.5)
     ax.set_ylim(0, None)
-    return _finish(fig, ax, "figure 1d: 3 mm glass, A/lambda = 0.22", quick, "upper left")
+    return _finish(fig, ax, f"figure 1d: 3 mm glass, A/lambda = {ANIMAL_A_OVER_LAMBDA:g}",
+                   quick, "upper left")
 
 
 def fig1e_values(data):
@@ -160,7 +178,8 @@ def fig1e(data, quick):
     ax.set_xticks(x, labels, rotation=30, ha="right", fontsize=7)
     ax.set_ylabel(r"wave efficiency $\eta$")
     ax.set_ylim(0, 1)
-    ax.set_title("figure 1e: 3 mm glass, A/lambda = 0.22" + (" [quick grid]" if quick else ""),
+    ax.set_title(f"figure 1e: 3 mm glass, A/lambda = {ANIMAL_A_OVER_LAMBDA:g}"
+                 + (" [quick grid]" if quick else ""),
                  fontsize=9)
     fig.tight_layout()
     return fig
@@ -182,8 +201,8 @@ def fig5a(data, quick):
     ax.set_xlabel("f (Hz)")
     ax.set_ylabel(r"$v_x$ (m/s)")
     ax.set_ylim(0, None)
-    return _finish(fig, ax, "figure 5a: robot, 6 mm plastic, A/lambda = 0.2", quick,
-                   "upper left")
+    return _finish(fig, ax, f"figure 5a: robot, 6 mm plastic, A/lambda = {ROBOT_A_OVER_LAMBDA:g}",
+                   quick, "upper left")
 
 
 def fig5b(data, quick):
@@ -193,7 +212,8 @@ def fig5b(data, quick):
     cont = _rows(data, "rft-robot-continuous")
     if cont:
         ax.axhline(cont[0]["eta"], color="k", lw=1.5,
-                   label=f"RFT continuous body: {cont[0]['eta']:.2f} (paper 0.56)")
+                   label=f"RFT continuous body: {cont[0]['eta']:.2f} "
+                         f"(paper {target('rft.eta_robot_continuous').quote()})")
     eta, deta = ROBOT_PAPER["experiment"]
     ax.add_patch(plt.Rectangle((6.5, eta - deta), 1.0, 2 * deta, color="green", alpha=0.5,
                                label="robot experiment, N = 7 (paper)"))
@@ -201,8 +221,9 @@ def fig5b(data, quick):
     ax.set_xlabel("segments N (fixed length)")
     ax.set_ylabel(r"wave efficiency $\eta$")
     ax.set_ylim(0, 1)
-    return _finish(fig, ax, "figure 5b: robot at f = 2 Hz, A/lambda = 0.2", quick,
-                   "lower right")
+    title = (f"figure 5b: robot at f = {ROBOT_N_FREQUENCY:g} Hz, "
+             f"A/lambda = {ROBOT_A_OVER_LAMBDA:g}")
+    return _finish(fig, ax, title, quick, "lower right")
 
 
 # --- figure 6 -------------------------------------------------------------------------------
@@ -242,7 +263,7 @@ def _robot_a_panel(data, quick, key, ylabel, title):
 
 def fig6b(data, quick):
     fig, ax, title = _robot_a_panel(data, quick, "eta", r"wave efficiency $\eta$",
-                                    "figure 6b: robot, 6 mm plastic, f = 0.5 Hz")
+                                    f"figure 6b: robot, 6 mm plastic, f = {ROBOT_FREQUENCY:g} Hz")
     return _finish(fig, ax, title, quick, "lower right")
 
 
@@ -277,7 +298,7 @@ def fig7a(data, quick):
 
 def fig7b(data, quick):
     fig, ax, title = _robot_a_panel(data, quick, "speed_per_cycle", "speed (bl / cycle)",
-                                    "figure 7b: robot, 6 mm plastic, f = 0.5 Hz")
+                                    f"figure 7b: robot, 6 mm plastic, f = {ROBOT_FREQUENCY:g} Hz")
     sim = _rows(data, "robot-a-sim")
     if sim:
         _mark_peak(ax, sim, {}, ROBOT_COLOUR)
@@ -293,19 +314,23 @@ def _xi_panel(data, quick, prefix, colour, title):
     ax.set_ylim(0, None)
     ax_yaw.set_ylabel("yaw amplitude (deg)")
     ax_yaw.set_xlabel(r"periods on the body $\xi$")
-    ax_yaw.axhline(40.0, color="0.5", lw=0.8, ls="--", label="paper: > 40 deg at xi = 0.5")
+    yaw, xi = target("robot.yaw_min"), target("robot.yaw_xi")
+    ax_yaw.axhline(yaw.value, color="0.5", lw=0.8, ls="--",
+                   label=f"paper: > {yaw.quote()} deg at xi = {xi.quote()}")
     ax_yaw.legend(fontsize=7, frameon=False)
     return _finish(fig, ax, title, quick, "lower center")
 
 
 def fig7c(data, quick):
     return _xi_panel(data, quick, "sandfish-xi", SHAPE_COLOURS["tapered"],
-                     "figure 7c: sandfish, A/lambda = 0.22, f = 2 Hz")
+                     f"figure 7c: sandfish, A/lambda = {XI_SWEEP_A_OVER_LAMBDA:g}, "
+                     f"f = {SANDFISH_FREQUENCY:g} Hz")
 
 
 def fig7d(data, quick):
     return _xi_panel(data, quick, "robot-xi", ROBOT_COLOUR,
-                     "figure 7d: robot, A/lambda = 0.22, f = 0.5 Hz")
+                     f"figure 7d: robot, A/lambda = {XI_SWEEP_A_OVER_LAMBDA:g}, "
+                     f"f = {ROBOT_FREQUENCY:g} Hz")
 
 
 # --- section 7: the dive --------------------------------------------------------------------
@@ -314,15 +339,15 @@ def dive_values(data):
     """(label, eta level, eta at the 22 degree dive) for every model that ran."""
     out = []
     rows = _rows(data, "dive-rft")
-    for h in (1.0, 0.3):
+    for h in HEAD_DRAGS:
         lvl = analysis.select(rows, head_drag=h)
-        dv = analysis.select(rows, head_drag=round(h * 1.5, 12))
+        dv = analysis.select(rows, head_drag=round(h * DIVE_HEAD_STRESS, 12))
         if lvl and dv:
             out.append((f"RFT, head drag {h:g}", lvl[0]["eta"], dv[0]["eta"]))
     rows = _rows(data, "dive-if")
-    for shape, h in (("tapered", 0.3), ("uniform", 1.0)):
+    for shape, h in (("tapered", HEAD_DRAGS[1]), ("uniform", HEAD_DRAGS[0])):
         lvl = analysis.select(rows, shape=shape, head_drag=h)
-        dv = analysis.select(rows, shape=shape, head_drag=round(h * 1.5, 12))
+        dv = analysis.select(rows, shape=shape, head_drag=round(h * DIVE_HEAD_STRESS, 12))
         if lvl and dv:
             out.append((f"inertia-free {shape}", lvl[0]["eta"], dv[0]["eta"]))
     level, dive_rows = _rows(data, "dive-sim-level"), _rows(data, "dive-sim-22deg")
@@ -339,12 +364,14 @@ def dive(data, quick):
     x = np.arange(len(values))
     ax.bar(x - 0.2, [v[1] for v in values], 0.4, color="0.7", label="level (0 deg)")
     ax.bar(x + 0.2, [v[2] for v in values], 0.4, color="sienna",
-           label="22 deg dive, head stress 1.5 x")
+           label=f"{DIVE_ANGLE_DEG:g} deg dive, head stress {DIVE_HEAD_STRESS:g} x")
     for i, (_, lvl, dv) in enumerate(values):
         ax.text(i + 0.2, dv + 0.01, f"-{100 * (1 - dv / lvl):.0f}%", ha="center", fontsize=7)
     ax.set_xticks(x, [v[0] for v in values], rotation=25, ha="right", fontsize=7)
     ax.set_ylabel(r"wave efficiency $\eta$")
     ax.set_ylim(0, 1)
     ax.axhline(0, color="k", lw=0.5)
-    return _finish(fig, ax, "section 7: paper RFT -15 %, simulation -16 % (A/lambda 0.22)",
-                   quick, "upper right")
+    title = (f"section 7: paper RFT -{target('rft.dive_eta_reduction').quote()} %, simulation "
+             f"-{target('sim.dive_speed_reduction').quote()} % (A/lambda "
+             f"{ANIMAL_A_OVER_LAMBDA:g})")
+    return _finish(fig, ax, title, quick, "upper right")
