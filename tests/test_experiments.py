@@ -46,8 +46,8 @@ def test_sweep_is_deterministic_and_table_round_trips(tmp_path):
     assert side["complete"] is True and "numpy" in side["versions"]
     other = config_from_dict({**RFT_SWEEP, "seed": 8})
     assert [p.seed for p in expand(other)] != [r["seed"] for r in a.rows]
-    # the RFT at the paper's kinematics: eta = 0.66 (LP, flat head, section 3), to 0.01
-    # (the paper quotes two digits)
+    # a plausible eta: the flat-head RFT at A/lambda 0.2, near the paper's 0.66 at 0.22 (LP,
+    # section 3); tests/test_rft.py holds the RFT to the paper's number
     flat = [r for r in a.rows if r["head_drag"] == 1.0 and r["a_over_lambda"] == 0.2][0]
     assert 0.5 < flat["eta"] < 0.8
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,7 +11,10 @@ import pytest
 from sandfish.cli import main as cli_main
 from sandfish.experiments import analysis, read_table
 from sandfish.experiments.figures import FIGURE_NAMES, figure_sweeps
-from sandfish.experiments.reproduction import NOT_YET, measure, render, within
+from sandfish.experiments.reproduction import TARGETS_LINK, render
+from sandfish.experiments.results import compute, dem_results
+from sandfish.experiments.verdicts import NOT_YET, SPEED_RISE_BOUND, dem_lines, judge, within
+from sandfish.targets import target
 
 
 def test_cubic_peak_finds_the_maximum_of_a_sampled_cubic():
@@ -29,8 +33,14 @@ def test_slope_plateau_and_tolerances():
     assert analysis.linear_r2(f, 2 * f + 1) == pytest.approx(1.0)
     n = np.array([3, 5, 7, 15, 30, 48])
     assert analysis.plateau_onset(n, np.array([0.2, 0.3, 0.4, 0.52, 0.53, 0.54])) == 15
-    assert within(0.655, 0.66, None, digits=2) and not within(0.602, 0.59, None, digits=2)
-    assert within(0.56, 0.57, 0.01) and not within(0.555, 0.57, 0.01)
+    # a bare number (section 3: 0.66, 0.59) is met by rounding to it; a number with an error
+    # (section 4.1: 0.57 +- 0.01) by lying within it
+    lp, cp, tapered = (target(k) for k in ("rft.eta_lp_flat", "rft.eta_cp_flat",
+                                            "sim.eta_tapered"))
+    assert within(0.655, lp.value, lp.error, digits=2)
+    assert not within(0.602, cp.value, cp.error, digits=2)
+    assert within(0.56, tapered.value, tapered.error)
+    assert not within(0.555, tapered.value, tapered.error)
     assert not within(math.nan, 0.5, 1.0)
 
 
@@ -43,14 +53,20 @@ def test_every_figure_has_valid_sweeps():
 
 
 def test_reproduction_without_model_data_says_not_yet_measured():
-    lines = measure({}, quick=True)
+    lines = judge(compute({}))
     text = render(lines, summary=[], meta=[])
     sim = [ln for ln in lines if ln.model == "MuJoCo simulation"]
     assert sim and all(ln.verdict == NOT_YET and ln.ours == NOT_YET for ln in sim)
-    # numbers that need no sweep rows are measured (the RFT's optimum), never left blank
+    # numbers that need no sweep rows are measured (the RFT's optimum), never left blank; the
+    # paper gives a bare 0.27 (figure 7a): ours must round to it, within 0.005
+    paper = target("rft.a_opt_half_thrust")
     opt = [ln for ln in lines if ln.quantity.startswith("A/lambda of max speed, body force")]
-    assert opt[0].verdict == "yes" and float(opt[0].ours) == pytest.approx(0.27, abs=0.005)
+    assert opt[0].paper == paper.quote() and opt[0].verdict == "yes"
+    assert float(opt[0].ours) == pytest.approx(paper.value, abs=0.005)
     assert "| quantity | paper | ours | model | within | note |" in text
+    # the link to the targets file points at the package's file, from the repository root
+    assert f"[`{TARGETS_LINK}`]({TARGETS_LINK})" in text
+    assert (Path(__file__).parents[1] / TARGETS_LINK).is_file()
 
 
 def test_cli_figure_writes_png_and_csv_and_reuses_the_store(tmp_path, capsys):
@@ -63,16 +79,17 @@ def test_cli_figure_writes_png_and_csv_and_reuses_the_store(tmp_path, capsys):
     rows = read_table(csv)
     rft = [r for r in rows if r["sweep"] == "dive-rft"]
     flat = {r["head_drag"]: r["eta"] for r in rft}
-    # Ref: section 7: the RFT predicts eta about 15 % lower with head stress 1.5 x; our RFT's
-    # flat head gives 14.5 % (REPRODUCTION.md); 10-20 % brackets "approximately 15 per cent".
-    assert 0.10 < 1 - flat[1.5] / flat[1.0] < 0.20
+    # Section 7: the RFT predicts eta about 15 % lower with head stress 1.5 x; our RFT's flat
+    # head gives 14.5 % (REPRODUCTION.md). The paper gives no error: +- 5 points reads
+    # "approximately 15 per cent" and still fails the tapered head's 3.9 % (REPRODUCTION.md).
+    paper = target("rft.dive_eta_reduction").value / 100
+    stress = target("rft.dive_head_stress").value
+    assert abs(1 - flat[stress] / flat[1.0] - paper) < 0.05
     assert cli_main(args) == 0
     assert "(0 points computed" in capsys.readouterr().out and "0 points" not in first
 
 
-def test_dem_section_reads_the_dem_summary():
-    from sandfish.experiments import reproduction as rep
-
+def test_dem_lines_read_the_dem_summary():
     fit = {"c_s": 1.0, "c_f": 0.2, "c_l": -0.1, "gamma": 1.5}
     pack = dict(grains=100, volume_fraction=0.605, depth_m=0.038, speed_m_s=0.1,
                 side=fit, cap=fit, side_r2=0.99, cap_r2=0.9, table_s3_side=fit,
@@ -84,19 +101,19 @@ def test_dem_section_reads_the_dem_summary():
                                                   max_overlap_over_radius=0.04)},
                "speed_check": [dict(depth_m=0.025, speed_m_s=v, side_perp_N=f)
                                for v, f in ((0.05, 1.0), (0.1, 1.05), (0.2, 1.2))]}
-    lines = rep._Lines()
-    rep._dem_section(lines, summary)
+    lines = dem_lines(dem_results(summary))
     verdict = {ln.quantity: ln.verdict for ln in lines}
     assert verdict["restitution at 0.48 m/s, glass-3mm (table S1)"] == "yes"
     assert verdict["restitution at 0.48 m/s, plastic-6mm (table S1)"] == "no"
     assert verdict["eta at A/lambda 0.22 from the DEM-derived medium, LP"] == "yes"
     assert verdict["eta at A/lambda 0.22 from the DEM-derived medium, CP"] == "no"
     speed = [ln for ln in lines if ln.quantity.startswith("speed independence")]
-    # the paper's claim covers every measured speed (to 40 cm/s): one 14 % step fails it
+    # the paper's claim covers every measured speed (to 40 cm/s): one 14 % step fails the 10 %
+    # bound (twice the paper's 5 % DEM-experiment deviation), the 5 % step alone would pass
+    assert SPEED_RISE_BOUND == pytest.approx(0.10)
     assert speed[0].verdict == "no" and "then 14.3 % per doubling" in speed[0].note
     # fits are scaled from the drag depth to the 7.6 cm reference: c_s 1.0 x 2
     side = [ln for ln in lines if ln.quantity.startswith("eq. 20 side")][0]
     assert side.ours.startswith("2/0.4/-0.2/1.5")
-    empty = rep._Lines()
-    rep._dem_section(empty, None)
-    assert all(ln.ours == NOT_YET for ln in empty)
+    empty = dem_lines(dem_results(None))
+    assert empty and all(ln.ours == NOT_YET for ln in empty)

@@ -10,6 +10,7 @@ import pytest
 
 from sandfish import kinematics as K
 from sandfish import models
+from sandfish.targets import target
 
 SANDFISH_LENGTHS = np.full(50, 0.12 / 50)
 
@@ -117,9 +118,13 @@ def test_eq_4_1_body_fitted_over_a_cycle():
 def test_robot_inverse_gives_the_target_shape_in_mujoco():
     # beta_0 from the eq. 4.2 inverse, then the shape read back from the compiled robot at 32
     # phases that the inverse never sampled (offset half a step from its 64): cycle mean within
-    # 5 % of the target (the bound). Measured: beta_0 = 0.8995 rad, mean 0.2000, cycle
-    # range 0.1961 to 0.2022 (at most 1.9 % off; the paper reports up to 30 % for its robot).
-    beta_0 = K.robot_beta0_for(0.2, 1.0, 7)
+    # 5 % of the target, the paper's own A/lambda resolution for the robot (+- 0.01 on its
+    # optimum 0.24, section 6 / figure 7b, taken at the robot's 0.2). Measured: beta_0 = 0.8995
+    # rad, mean 0.2000, cycle range 0.1961 to 0.2022 (at most 1.9 % off; the paper reports up to
+    # 30 % for its robot, section 4.2).
+    target_a = target("robot.a_over_lambda").value
+    tolerance = target("robot.a_opt").error / target_a
+    beta_0 = K.robot_beta0_for(target_a, 1.0, 7)
     model = models.build_model("robot")
     data = mujoco.MjData(model)
     adr = [model.jnt_qposadr[model.joint(f"joint_{j}").id] for j in range(6)]
@@ -131,11 +136,12 @@ def test_robot_inverse_gives_the_target_shape_in_mujoco():
         ends = np.array(ends + [data.site("tail_tip").xpos])[:, :2]
         dense = np.concatenate([a + (b - a) * np.linspace(0, 1, 20, endpoint=False)[:, None]
                                 for a, b in zip(ends[:-1], ends[1:], strict=True)] + [ends[-1:]])
-        ratios.append(K.fit_sinusoid(dense).a_over_lambda / 0.2)
+        ratios.append(K.fit_sinusoid(dense).a_over_lambda / target_a)
     ratios = np.array(ratios)
-    assert abs(ratios.mean() - 1.0) < 0.05
-    assert np.max(np.abs(ratios - 1.0)) < 0.05
-    report = K.robot_form_deviation(0.2, 1.0, 7, beta_0=beta_0)
+    assert tolerance == pytest.approx(0.05)
+    assert abs(ratios.mean() - 1.0) < tolerance
+    assert np.max(np.abs(ratios - 1.0)) < tolerance
+    report = K.robot_form_deviation(target_a, 1.0, 7, beta_0=beta_0)
     assert report["max_relative_deviation"] == pytest.approx(np.max(np.abs(ratios - 1)), abs=0.01)
     assert 0.01 < report["shape_residual"] < 0.1  # a 7-piece polyline is not a sinusoid
 

@@ -10,6 +10,7 @@ import pytest
 
 from sandfish import kinematics, models
 from sandfish.models import constants as C
+from sandfish.targets import target
 
 CASES = [
     dict(body="sandfish"),
@@ -89,23 +90,42 @@ def test_sandfish_length_and_mass_match_table_s1(shape):
     sizes = _geom_sizes(model, 50)
     length = 2.0 * sizes[:, 0].sum()
     tip_to_tip = np.linalg.norm(data.site("snout").xpos - data.site("tail_tip").xpos)
-    # Table S1 (simulation): 12 cm, 16 g; the issue asks for 1 %. The MJCF carries 10
-    # significant digits, so the compiled model matches to far better than that: 1e-6.
-    assert length == pytest.approx(0.12, rel=1e-6)
-    assert tip_to_tip == pytest.approx(0.12, rel=1e-6)
-    assert model.body_mass[1:].sum() == pytest.approx(0.016, rel=1e-6)
+    # Table S1 (simulation): 12 cm, 16 g. The MJCF carries 10 significant digits, so the
+    # compiled model matches to 1e-6, far above that rounding.
+    paper_length, paper_mass = target("sim.length").value, target("sim.mass").value
+    assert length == pytest.approx(paper_length, rel=1e-6)
+    assert tip_to_tip == pytest.approx(paper_length, rel=1e-6)
+    assert model.body_mass[1:].sum() == pytest.approx(paper_mass, rel=1e-6)
     # Height b = 1.6 cm everywhere, maximum width 1.6 cm (table S1, section 4.1).
-    assert np.allclose(2 * sizes[:, 2], 0.016) and 2 * sizes[:, 1].max() == pytest.approx(0.016)
+    width = target("sim.max_width").value
+    assert np.allclose(2 * sizes[:, 2], width) and 2 * sizes[:, 1].max() == pytest.approx(width)
     # Mass shared by volume: one density for every segment.
     density = model.body_mass[1:] / np.prod(2 * sizes, axis=1)
     assert np.ptp(density) <= 1e-6 * density.mean()
 
 
+def test_model_constants_are_the_papers():
+    # Table S1 (simulation column), sections 4.1 and 4.2, as the targets file states them.
+    for constant, key in ((C.SANDFISH_LENGTH, "sim.length"), (C.SANDFISH_MASS, "sim.mass"),
+                          (C.SANDFISH_MAX_WIDTH, "sim.max_width"),
+                          (C.SANDFISH_SEGMENTS, "sim.segments"),
+                          (C.TAPER_HEAD_END, "sim.taper_head_end"),
+                          (C.TAPER_TAIL_START, "sim.taper_tail_start"),
+                          (C.ROBOT_SEGMENTS, "robot.segments"),
+                          (C.SERVO_LENGTH, "robot.segment_length"),
+                          (C.SERVO_WIDTH, "robot.segment_width"),
+                          (C.SERVO_HEIGHT, "robot.segment_height")):
+        # constants are built as cm x 1e-2: equal to the file's metres to float rounding
+        assert constant == pytest.approx(target(key).value, rel=1e-12), key
+
+
 def test_tapered_width_profile_at_the_papers_stations():
     # Section 4.1: linear from the snout tip to 1/6 bl, constant, linear from 3/5 bl to the tail
     # tip; tips taper to a point (our reading). Exact piecewise-linear values.
-    u = [0.0, 1 / 12, 1 / 6, 3 / 5, 1.0]
-    assert np.allclose(models.tapered_width(u), [0.0, 0.008, 0.016, 0.016, 0.0], atol=1e-15)
+    head_end, tail_start = target("sim.taper_head_end").value, target("sim.taper_tail_start").value
+    width = target("sim.max_width").value
+    u = [0.0, head_end / 2, head_end, tail_start, 1.0]
+    assert np.allclose(models.tapered_width(u), [0.0, width / 2, width, width, 0.0], atol=1e-15)
     # The compiled segment widths are the profile's mean over each segment (checked against a
     # fine midpoint-rule average, accurate to ~1e-9 m for this piecewise-linear profile).
     model = models.build_model("sandfish", shape="tapered")

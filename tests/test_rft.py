@@ -8,43 +8,54 @@ import numpy as np
 import pytest
 
 from sandfish import rft
+from sandfish.targets import target
 
-A_ANIMAL = 0.22  # Ref: section 3, the RFT at the animal's A/lambda, xi = 1
+A_ANIMAL = target("rft.a_over_lambda").value  # section 3, the RFT at the animal's A/lambda
 
 
-@pytest.mark.parametrize("medium, paper_eta", [("glass-3mm-lp", 0.66), ("glass-3mm-cp", 0.59)])
-def test_flat_head_eta_matches_paper(medium, paper_eta):
-    # The paper quotes two digits and solved eq. 3.5 with an unconstrained optimiser on fits it
-    # reports to 3-4 digits; 0.03 (the tolerance) covers that rounding and the quadrature.
-    # Measured: 0.655 (LP), 0.602 (CP).
-    assert rft.wave_efficiency(A_ANIMAL, medium, head_drag=1.0) == pytest.approx(paper_eta,
-                                                                                  abs=0.03)
+@pytest.mark.parametrize("medium, key", [("glass-3mm-lp", "rft.eta_lp_flat"),
+                                         ("glass-3mm-cp", "rft.eta_cp_flat")])
+def test_flat_head_eta_matches_paper(medium, key):
+    # Section 3 quotes two digits, from eq. 3.5 solved on the table S3 fits. Measured: 0.655
+    # (LP, rounds to 0.66) and 0.602 (CP, 0.012 above 0.59: the paper's number needs 1.06 x the
+    # table S3 end-cap force, REPRODUCTION.md). 0.015 holds that measured gap, so a change of
+    # the force law or the quadrature by more shows.
+    eta = rft.wave_efficiency(A_ANIMAL, medium, head_drag=1.0)
+    assert eta == pytest.approx(target(key).value, abs=0.015)
 
 
 def test_reduced_head_drag_raises_eta_and_thrust_scaling_lowers_it():
     flat = rft.wave_efficiency(A_ANIMAL, head_drag=1.0)
-    tapered = rft.wave_efficiency(A_ANIMAL, head_drag=0.3)
-    half = rft.wave_efficiency(A_ANIMAL, head_drag=1.0, thrust_scale=0.5)
+    tapered = rft.wave_efficiency(A_ANIMAL, head_drag=target("rft.head_drag_reduced").value)
+    half = rft.wave_efficiency(A_ANIMAL, head_drag=1.0,
+                               thrust_scale=target("rft.thrust_scale").value)
     assert tapered > flat > half
-    # Paper section 4.1: the reduced-head-drag RFT predicts 0.75. We get 0.79: the paper does not
-    # say which reduction it used for that number (30 % of, or 30 % less than, the flat drag);
-    # 0.05 covers the difference and is recorded in REPRODUCTION.md.
-    assert tapered == pytest.approx(0.75, abs=0.05)
+    # Paper section 4.1: the reduced-head-drag RFT predicts 0.75. We get 0.794: the paper does
+    # not say which reduction it used for that number (30 % of, or 30 % less than, the flat
+    # drag); 0.05 covers the measured 0.044 and is recorded in REPRODUCTION.md.
+    assert tapered == pytest.approx(target("rft.eta_reduced_head").value, abs=0.05)
 
 
 def test_eta_rises_monotonically_over_0_to_0_6():
-    a = np.linspace(0.006, 0.6, 100)
+    # Section 5 / figure 6a: eta increases monotonically for 0 < A/lambda < 0.6.
+    _, a_max = target("rft.monotonic_range").value
+    a = np.linspace(0.006, a_max, 100)
     for head_drag in (1.0, 0.3, 0.0):
         eta = rft.wave_efficiency(a, head_drag=head_drag)
         assert np.all(np.diff(eta) > 0), head_drag
         assert 0 < eta[0] < 0.05 and eta[-1] < 1
 
 
-@pytest.mark.parametrize("head_drag", [1.0, 0.3])
+@pytest.mark.parametrize("head_drag", [1.0, target("rft.head_drag_reduced").value])
 def test_speed_per_cycle_optimum_near_0_2(head_drag):
-    # Ref: figure 7a: RFT optima at 0.19 (flat) and 0.21 (30 % head drag); the window.
+    # Figure 7a: the paper's optima lie at 0.19 (RFT, flat head), 0.21 (RFT, 30 % head drag) and
+    # 0.23 +- 0.01 (tapered simulation). Ours must lie in that span widened by 0.02, the spacing
+    # of the paper's simulated A/lambda points near the peak. Measured 0.220 (flat) and 0.180
+    # (30 %): the peak is flat (1-2 % in speed at the paper's optima, REPRODUCTION.md).
+    low = target("rft.a_opt_flat").value - 0.02
+    high = target("sim.a_opt").value + 0.02
     a_opt, spc = rft.optimal_a_over_lambda(head_drag=head_drag)
-    assert 0.17 <= a_opt <= 0.25
+    assert low <= a_opt <= high
     assert spc == pytest.approx(rft.speed_per_cycle(a_opt, head_drag=head_drag))
 
 
@@ -52,9 +63,10 @@ def test_thrust_scaling_moves_optimum_up():
     # Ref: figure 7a: the 0.5-scaled RFT peaks at A/lambda = 0.27. Measured 0.273; the tolerance
     # 0.02 is the spacing of the paper's simulated A/lambda points near the peak.
     a_flat, _ = rft.optimal_a_over_lambda(head_drag=1.0)
-    a_half, _ = rft.optimal_a_over_lambda(head_drag=1.0, thrust_scale=0.5)
+    a_half, _ = rft.optimal_a_over_lambda(head_drag=1.0,
+                                          thrust_scale=target("rft.thrust_scale").value)
     assert a_half > a_flat
-    assert a_half == pytest.approx(0.27, abs=0.02)
+    assert a_half == pytest.approx(target("rft.a_opt_half_thrust").value, abs=0.02)
 
 
 def test_speed_per_cycle_is_eta_lambda_over_length():
@@ -111,6 +123,12 @@ class TestAnalyticRegions:
         for a, tol in ((0.2, 0.12), (0.4, 0.04), (0.6, 0.03)):
             assert rft.analytic_wave_efficiency(a, 3) == pytest.approx(
                 rft.wave_efficiency(a, head_drag=0.0), rel=tol)
+
+    def test_region_bounds_are_the_papers(self):
+        # Section 5.1: region 2 spans 0.05 < A/lambda < 0.15, region 1 below, region 3 above.
+        low, high = target("rft.region_2").value
+        assert rft.REGION_BOUNDS[2] == (low, high)
+        assert rft.REGION_BOUNDS[1][1] == low and rft.REGION_BOUNDS[3][0] == high
 
     def test_bad_region(self):
         with pytest.raises(ValueError, match="region"):

@@ -61,14 +61,15 @@ def test_free_root_is_stable_at_default_dt():
 def test_halving_dt_changes_the_cycle_displacement_by_under_one_percent():
     one, _ = _displacement(ImplicitStepper, 0.5)  # one cycle at 2 Hz
     half, _ = _displacement(ImplicitStepper, 0.5, dt=DEFAULT_DT / 2)
-    # The convergence criterion: < 1 % (the step is first order; measured ~0.1 %).
+    # Converged: < 1 %, below the paper's smallest relative error on eta (0.57 +- 0.01, 1.8 %,
+    # section 4.1); the step is first order, measured ~0.1 %.
     assert np.linalg.norm(one - half) < 0.01 * np.linalg.norm(half)
 
 
 def test_halving_v_eps_changes_the_cycle_displacement_by_under_one_percent():
     one, _ = _displacement(ImplicitStepper, 0.5)
     half, _ = _displacement(ImplicitStepper, 0.5, v_eps=DEFAULT_V_EPS / 2)
-    # The criterion for the regularisation: < 1 %.
+    # As for dt: < 1 %, below the paper's smallest relative error on eta (1.8 %, section 4.1).
     assert np.linalg.norm(one - half) < 0.01 * np.linalg.norm(half)
 
 

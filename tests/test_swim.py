@@ -9,6 +9,7 @@ import pytest
 
 from sandfish import rft, swim
 from sandfish.stepper import DEFAULT_DT
+from sandfish.targets import target
 
 A_ANIMAL = 0.22  # Ref: section 3 / 4.1, the animal's A/lambda used for the simulations
 
@@ -37,9 +38,13 @@ def test_sandfish_swims_forward_head_first_in_every_medium(medium):
 
 
 def test_tapered_eta_in_paper_range_and_uniform_slower(tapered_lp, uniform_lp):
-    # Issue bound [0.40, 0.80]: from the paper's DEM-coupled simulation (0.57) to its reduced
-    # head-drag RFT (0.75). Measured 0.689 (tapered) and 0.482 (uniform; paper's 0.45).
-    assert 0.40 <= tapered_lp.eta <= 0.80
+    # The paper's sandfish values span 0.45 (flat-head simulation, section 4.1) to 0.75
+    # (reduced-head-drag RFT, section 4.1); widened by 0.05, the measured excess of our
+    # reduced-head-drag RFT over that 0.75 (0.794, REPRODUCTION.md). Measured 0.689 (tapered)
+    # and 0.482 (uniform).
+    low = target("sim.eta_flat_head").value - 0.05
+    high = target("rft.eta_reduced_head").value + 0.05
+    assert low <= tapered_lp.eta <= high
     assert uniform_lp.eta < tapered_lp.eta
     assert uniform_lp.v_x < tapered_lp.v_x
     # the body realises the commanded wave: fitted xi ~ 1, A/lambda within a few % of 0.22 (a
@@ -63,7 +68,8 @@ def test_forward_speed_linear_in_frequency():
 @pytest.mark.parametrize("shape", ["tapered", "uniform"])
 def test_mujoco_agrees_with_inertia_free_sandfish(shape, tapered_lp, uniform_lp):
     # Inertia is ~1e-3 of the granular forces for the 16 g sandfish, so the dynamic and the
-    # quasi-static swimmer must agree; 1 % is the issue's bound. Measured: 0.16 % (tapered) and
+    # quasi-static swimmer must agree; 1 %: below the paper's smallest relative error on eta
+    # (0.57 +- 0.01, 1.8 %, section 4.1). Measured: 0.16 % (tapered) and
     # 0.15 % (uniform) with kp = 100 N m/rad servos (1.5 % for the uniform body at kp = 10).
     mj = tapered_lp if shape == "tapered" else uniform_lp
     free = swim.simulate_inertia_free("sandfish", "glass-3mm-lp", A_ANIMAL, 2.0, shape=shape,
