@@ -117,3 +117,11 @@ def test_dem_lines_read_the_dem_summary():
     assert side.ours.startswith("2/0.4/-0.2/1.5")
     empty = dem_lines(dem_results(None))
     assert empty and all(ln.ours == NOT_YET for ln in empty)
+
+
+def test_dem_summary_is_read_from_the_path_given(tmp_path):
+    from sandfish.experiments.results import load_dem_summary
+
+    assert load_dem_summary(tmp_path / "summary.json") is None
+    (tmp_path / "summary.json").write_text('{"mode": "user"}')
+    assert load_dem_summary(tmp_path / "summary.json") == {"mode": "user"}
