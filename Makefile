@@ -5,7 +5,8 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test bench lint reproduce reproduce-quick reproduce-dem clean system-deps
+.PHONY: install demo test test-all bench lint reproduce reproduce-quick reproduce-dem clean \
+	system-deps
 
 install: $(STAMP)
 
@@ -25,7 +26,12 @@ $(STAMP): $(VENV)/.pip-installed $(wildcard plugins/granular/*.c plugins/granula
 demo: $(STAMP)
 	$(BIN)/sandfish demo --out docs/figures
 
-test: $(STAMP) system-deps
+# The fast suite (no root needed; tests that need LIGGGHTS skip where it is missing).
+test: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
+
+# Everything, the slow physics and packaging checks too (what CI runs, after system-deps).
+test-all: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)
@@ -44,7 +50,8 @@ reproduce-dem: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check sandfish tests examples
 
-# System packages the tests need (the DEM cross-check runs Debian's LIGGGHTS).
+# System packages some tests need (the DEM cross-check runs Debian's LIGGGHTS); as root.
+# Without them those tests skip and say why.
 system-deps:
 	@command -v liggghts >/dev/null 2>&1 || { \
 	  echo "installing liggghts (Debian package) for the DEM cross-check"; \
