@@ -24,6 +24,7 @@ from sandfish.envs.physics import SwimPhysics
 from sandfish.envs.tasks import Swim, SwimEfficiently
 from sandfish.media import MEDIA, Medium, get_medium
 from sandfish.models.spec import BodySpec
+from sandfish.scenario import Scenario
 from sandfish.validation import check_in_range
 
 __all__ = ["PACKINGS", "grain_name", "resolve_medium", "body_and_medium", "make_environment",
@@ -118,6 +119,19 @@ class Domain:
     control_timestep: float
     time_limit: float
     cot_ref: float
+
+    @classmethod
+    def for_run(cls, scenario: Scenario, physics: type[SwimPhysics], *,
+                control_timestep: float, time_limit: float, cot_ref: float) -> Domain:
+        """A domain whose defaults are ``scenario``'s run (sandfish.scenario.BODY_DEFAULTS): its
+        grains and its gait, the amplitude given as the GAIT's first parameter (A/lambda, or
+        the robot's beta_0)."""
+        wave = scenario.wave
+        amplitude = wave.beta_0 if physics.GAIT.names[0] == "beta_0" else wave.a_over_lambda
+        return cls(body=scenario.body, physics=physics,
+                   medium=grain_name(scenario.medium_name),
+                   initial_gait=(amplitude, wave.xi, wave.frequency),
+                   control_timestep=control_timestep, time_limit=time_limit, cot_ref=cot_ref)
 
     def default_target_speed(self, spec: BodySpec) -> float:
         """0.5 body lengths per cycle at the highest frequency the gait allows, m/s: above the

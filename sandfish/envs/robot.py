@@ -38,7 +38,7 @@ from dm_control.utils import containers
 
 from sandfish import kinematics
 from sandfish.envs.controller import Gait
-from sandfish.envs.factory import Domain, grain_name, register_tasks
+from sandfish.envs.factory import Domain, register_tasks
 from sandfish.envs.physics import SwimPhysics
 from sandfish.scenario import Scenario
 
@@ -70,15 +70,12 @@ class Physics(SwimPhysics):
     GAIT = GAIT
 
 
-# The robot's run (sandfish.scenario.BODY_DEFAULTS): A/lambda = 0.2, xi = 1 at f = 0.5 Hz
-# (figures 5-7); its beta_0 = robot_beta0_for(0.2, 1, 7) = 0.8995 rad.
-_ROBOT = Scenario("robot")
 # cot_ref (our choice): P* = 1.0 m g v* = 0.87 W, close to the 0.91 W servo power measured at
-# that gait in this environment (6 mm plastic, 0.065 m/s), so the power term is about 0.5 there.
-DOMAIN = Domain(body="robot", physics=Physics, medium=grain_name(_ROBOT.medium_name),
-                initial_gait=(_ROBOT.wave.beta_0, _ROBOT.xi, _ROBOT.frequency),
-                control_timestep=0.05, time_limit=8.0,
-                cot_ref=1.0)
+# the robot's run (sandfish.scenario.BODY_DEFAULTS: A/lambda 0.2, xi 1, 0.5 Hz, figures 5-7;
+# beta_0 = robot_beta0_for(0.2, 1, 7) = 0.8995 rad) in 6 mm plastic (0.065 m/s), so the power
+# term is about 0.5 there.
+DOMAIN = Domain.for_run(Scenario("robot"), Physics, control_timestep=0.05, time_limit=8.0,
+                        cot_ref=1.0)
 
 # The arguments of this domain's task factories between action_mode and initial_phase
 # (the shared ones: sandfish.envs.factory.task_args_doc).

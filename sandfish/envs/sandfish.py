@@ -52,7 +52,7 @@ from dm_control.utils import containers
 
 from sandfish import kinematics
 from sandfish.envs.controller import Gait
-from sandfish.envs.factory import Domain, grain_name, register_tasks
+from sandfish.envs.factory import Domain, register_tasks
 from sandfish.envs.physics import SwimPhysics
 from sandfish.scenario import Scenario
 
@@ -90,11 +90,7 @@ class Physics(SwimPhysics):
 _ANIMAL = Scenario("sandfish")
 # cot_ref (our choice): P* = 50 m g v* = 1.88 W, the servo power measured at that gait in this
 # environment (3 mm LP, 1.88 W at 0.123 m/s over cycles 2-3), so the power term is 0.5 there.
-DOMAIN = Domain(body="sandfish", physics=Physics, medium=grain_name(_ANIMAL.medium_name),
-                initial_gait=(_ANIMAL.a_over_lambda, _ANIMAL.xi, _ANIMAL.frequency),
-                control_timestep=0.02, time_limit=3.0,
-                cot_ref=50.0)
-
+DOMAIN = Domain.for_run(_ANIMAL, Physics, control_timestep=0.02, time_limit=3.0, cot_ref=50.0)
 
 # The arguments of this domain's task factories between action_mode and initial_phase
 # (the shared ones: sandfish.envs.factory.task_args_doc).
