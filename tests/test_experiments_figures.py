@@ -69,6 +69,7 @@ def test_reproduction_without_model_data_says_not_yet_measured():
     assert (Path(__file__).parents[1] / TARGETS_LINK).is_file()
 
 
+@pytest.mark.slow  # ~30 s on 2 cores: every sweep of a figure, twice
 def test_cli_figure_writes_png_and_csv_and_reuses_the_store(tmp_path, capsys):
     args = ["figure", "dive", "--quick", "--executor", "serial", "--no-progress",
             "--store", str(tmp_path / "store"), "--out", str(tmp_path / "fig")]

@@ -285,6 +285,7 @@ def test_stepper_python_disables_the_plugin_without_a_warning():
     assert ok.split() == ["True", "False"] and warned == ""
 
 
+@pytest.mark.slow  # ~50 s on 2 cores: a copy of the package, then a compile
 def test_missing_library_falls_back_with_one_warning_and_import_never_compiles(tmp_path):
     root = _package_copy(tmp_path)
     out = _run(_SIMULATE, root, CC=str(tmp_path / "no-compiler-here"))
