@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from sandfish import kinematics, models
-from sandfish.granular import DEFAULT_V_EPS
+from sandfish.granular import DEFAULT_V_EPS, V_EPS_MIN
 from sandfish.media import Medium, get_medium, medium_names
 from sandfish.stepper import DEFAULT_DT
 from sandfish.validation import Param
@@ -74,7 +74,7 @@ FIELDS: dict[str, Param] = {
     "depth": Param("float", None, 0.0, 1.0, lo_open=True, optional=True, unit="m",
                    doc="body mid-plane below the free surface; default the model's burial depth"),
     "dt": Param("float", DEFAULT_DT, 1e-7, 1e-3, unit="s", doc="physics timestep"),
-    "v_eps": Param("float", DEFAULT_V_EPS, 1e-6, 1.0, unit="m/s",
+    "v_eps": Param("float", DEFAULT_V_EPS, V_EPS_MIN, 1.0, unit="m/s",
                    doc="speed regularisation of the granular force"),
     "seed": Param("int", 0, 0, 2**63 - 1, doc="recorded; the run has no random input"),
     "dive_angle_deg": Param("float", 0.0, -60.0, 60.0, unit="deg",

@@ -61,7 +61,7 @@ static double attribute(const mjModel* m, int instance, int i) {
     need = ">= 0";
   else if ((i == A_SIDE_AREA || i == A_CAP_AREA) && !(v > 0)) need = "> 0 m^2";
   else if (i == A_REF_DEPTH && !(v > 0)) need = "> 0 m";
-  else if (i == A_V_EPS && !(v > 0)) need = "> 0 m/s";
+  else if (i == A_V_EPS && !(v >= SF_V_EPS_MIN)) need = ">= 1e-06 m/s";
   else if (i == A_HEAD_DRAG && !(v >= 0 && v <= 10)) need = "in [0, 10]";
   if (need) {
     mju_error("%s: attribute '%s' must be %s, got %s", SF_PLUGIN_NAME, kAttr[i], need,
@@ -86,10 +86,20 @@ static void sf_free(sfGranular* g) {
   free(g);
 }
 
-// Build the instance data: attributes, segment geoms, side and face scales, buffers.
-static sfGranular* sf_create(const mjModel* m, int instance) {
-  double a[A_COUNT];
-  for (int i = 0; i < A_COUNT; i++) a[i] = attribute(m, instance, i);
+// One instance per model: a second would add the same force again (it doubles).
+static void check_one_instance(const mjModel* m, int instance) {
+  for (int i = 0; i < m->nplugin; i++) {
+    if (i != instance && m->plugin[i] == m->plugin[instance]) {
+      mju_error("%s: the model has more than one instance of the plugin (plugin instances %d "
+                "and %d); one instance applies the force to every segment", SF_PLUGIN_NAME,
+                instance < i ? instance : i, instance < i ? i : instance);
+    }
+  }
+}
+
+// Segments are geoms segment_0 .. segment_{n-1}; a geom segment_k with k >= n means a gap in
+// the numbering (every segment after it would silently get no force).
+static int count_segments(const mjModel* m) {
   int n = 0;
   char name[32];
   for (;; n++) {
@@ -97,6 +107,24 @@ static sfGranular* sf_create(const mjModel* m, int instance) {
     if (mj_name2id(m, mjOBJ_GEOM, name) < 0) break;
   }
   if (n == 0) mju_error("%s: model has no geom named segment_0", SF_PLUGIN_NAME);
+  for (int gid = 0; gid < m->ngeom; gid++) {
+    const char* gname = mj_id2name(m, mjOBJ_GEOM, gid);
+    int k = -1, used = 0;
+    if (gname && sscanf(gname, "segment_%d%n", &k, &used) == 1 && gname[used] == 0 && k >= n) {
+      mju_error("%s: geom '%s' exists but 'segment_%d' does not: segments must be numbered "
+                "0, 1, 2, ... without gaps", SF_PLUGIN_NAME, gname, n);
+    }
+  }
+  return n;
+}
+
+// Build the instance data: attributes, segment geoms, side and face scales, buffers.
+static sfGranular* sf_create(const mjModel* m, int instance) {
+  double a[A_COUNT];
+  check_one_instance(m, instance);
+  for (int i = 0; i < A_COUNT; i++) a[i] = attribute(m, instance, i);
+  int n = count_segments(m);
+  char name[32];
   sfGranular* g = xcalloc(1, sizeof(sfGranular));
   memcpy(g->side, a + A_SIDE_CS, 4 * sizeof(double));
   memcpy(g->cap, a + A_CAP_CS, 4 * sizeof(double));

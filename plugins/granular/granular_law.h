@@ -11,6 +11,10 @@
 
 #include <math.h>
 
+// Smallest speed regularisation v_eps accepted, m/s (sandfish.granular.V_EPS_MIN): near rest the
+// force is a damper of F_max / v_eps, and as v_eps^2 nears underflow the force at rest is 0/0.
+#define SF_V_EPS_MIN 1e-6
+
 static inline double sf_ratio(double num, double den) {
   return den != 0.0 ? num / den : 0.0;
 }

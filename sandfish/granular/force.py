@@ -11,15 +11,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import mujoco
 import numpy as np
 
 from sandfish.granular.law import cap_law, force_and_jacobian, safe_div, side_law
 from sandfish.media import Medium, get_medium
+from sandfish.validation import check_in_range
 
 __all__ = [
     "DEFAULT_V_EPS",
+    "V_EPS_MIN",
     "HEAD_DRAG_NUMERIC",
     "GranularForce",
     "SegmentForces",
@@ -31,11 +34,17 @@ __all__ = [
 # f * lambda at 0.5-4 Hz), so 2 mm/s leaves the speed-independent law untouched except within a
 # few mm/s of rest; tests/test_stepper.py shows halving it changes the displacement < 1 %.
 DEFAULT_V_EPS = 2e-3
+# Smallest regularisation accepted (m/s), here, in the native plugin (SF_V_EPS_MIN in
+# plugins/granular/granular_law.h) and in sandfish.scenario. Near rest the force acts as a damper
+# of F_max / v_eps: at 1 um/s that is ~3e5 N s/m on a 0.3 g sandfish segment (3 mm LP), already
+# a 1e9 1/s rate, and as v_eps^2 nears underflow the force at rest becomes 0/0 = NaN.
+V_EPS_MIN = 1e-6
 
 # Name of the MJCF <custom><numeric> carrying the cap-law factor of leading faces.
 HEAD_DRAG_NUMERIC = "sandfish_head_drag"
 
 _SEGMENT = "segment_{}"
+_SEGMENT_NAME = re.compile(r"segment_(\d+)")
 
 # "numba": compiled kernel (sandfish.granular.kernel); "numpy": the vectorised reference.
 BACKENDS = ("numba", "numpy")
@@ -90,13 +99,6 @@ class _Evaluation:
     centres: np.ndarray
 
 
-def _check_positive(name, value, allowed="> 0"):
-    v = float(value)
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be finite and {allowed}, got {value!r}")
-    return v
-
-
 class GranularForce:
     """The granular force on one compiled model's segments, built once per model.
 
@@ -105,7 +107,7 @@ class GranularForce:
         segment_{N-1}``, head first).
       medium: a :class:`~sandfish.media.Medium` or preset name.
       z_surface: height (m, world z) of the bed's free surface; depth = z_surface - z.
-      v_eps: velocity regularisation, m/s (> 0).
+      v_eps: velocity regularisation, m/s (>= V_EPS_MIN = 1e-6).
       head_drag: cap-law factor of leading faces; ``None`` reads the model's
         ``<custom><numeric name="sandfish_head_drag">``, or 1 (flat head) if it has none.
       backend: "numba" (compiled kernel, default) or "numpy" (the reference) for
@@ -127,7 +129,7 @@ class GranularForce:
         if not math.isfinite(z):
             raise ValueError(f"z_surface must be a finite height in m, got {z_surface!r}")
         self.z_surface = z
-        self.v_eps = _check_positive("v_eps", v_eps, "> 0 m/s")
+        self.v_eps = float(check_in_range("v_eps", v_eps, V_EPS_MIN, math.inf, unit="m/s"))
         self.head_drag = self._head_drag(model, head_drag)
 
         self.geom_ids = self._segment_geoms(model)
@@ -180,6 +182,12 @@ class GranularForce:
             ids.append(gid)
         if not ids:
             raise ValueError("model has no geom named segment_0: see docs/architecture.md")
+        for gid in range(model.ngeom):  # a gap would leave every later segment without force
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, gid) or ""
+            match = _SEGMENT_NAME.fullmatch(name)
+            if match and int(match.group(1)) >= len(ids):
+                raise ValueError(f"geom {name!r} exists but {_SEGMENT.format(len(ids))!r} does "
+                                 "not: segments must be numbered 0, 1, 2, ... without gaps")
         ids = np.array(ids)
         bad = ids[model.geom_type[ids] != mujoco.mjtGeom.mjGEOM_BOX]
         if bad.size:

@@ -14,9 +14,10 @@ import xml.etree.ElementTree as ET
 import mujoco
 
 from sandfish import models
-from sandfish.granular import DEFAULT_V_EPS
+from sandfish.granular import DEFAULT_V_EPS, V_EPS_MIN
 from sandfish.media import Medium, get_medium
 from sandfish.native.loader import PLUGIN_NAME, library
+from sandfish.validation import check_in_range
 
 __all__ = ["INSTANCE_NAME", "plugin_attributes", "add_plugin", "granular_xml", "granular_model"]
 
@@ -34,20 +35,18 @@ def plugin_attributes(medium: Medium | str, z_surface: float, v_eps: float = DEF
     Args:
       medium: the granular medium (eq. 20 fits of side and cap, rod areas, reference depth).
       z_surface: world z of the bed's free surface, m (finite).
-      v_eps: speed regularisation, m/s (> 0).
+      v_eps: speed regularisation, m/s (>= sandfish.granular.V_EPS_MIN = 1e-6).
       head_drag: cap-law factor of leading faces in [0, 10] (above 1: a head stressed more
         than a flat one, e.g. the paper's 1.5 x in a dive); None leaves it to the model's
         ``sandfish_head_drag`` numeric (or 1).
     Raises:
-      ValueError: a non-finite z_surface, v_eps <= 0, head_drag outside [0, 10].
+      ValueError: a non-finite z_surface, v_eps below 1e-6 m/s, head_drag outside [0, 10].
     """
     med = get_medium(medium)
     z = float(z_surface)
     if not math.isfinite(z):
         raise ValueError(f"z_surface must be a finite height in m, got {z_surface!r}")
-    v = float(v_eps)
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"v_eps must be finite and > 0 m/s, got {v_eps!r}")
+    v = float(check_in_range("v_eps", v_eps, V_EPS_MIN, math.inf, unit="m/s"))
     attrs = {}
     for prefix, fit in (("side", med.side), ("cap", med.cap)):
         for key, val in zip(("cs", "cf", "cl", "gamma"), fit.as_tuple(), strict=True):
