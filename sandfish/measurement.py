@@ -69,7 +69,8 @@ class SwimResult:
       lateral_amplitude: half peak-to-peak of the lateral CoM excursion (linear drift removed), m.
       tracking_error_rms_deg: RMS of measured minus commanded joint angles over the window.
       wall_time_s: wall-clock time of the run, s. steps: physics (or solver) steps taken.
-      parameters: the scenario's fields (medium by name), ``method`` and ``recoil``.
+      parameters: the scenario's fields (medium by name), ``method``, ``recoil`` and
+        ``limits_exceeded`` (what the gait asks beyond the joints' rating, in words).
       segment_lengths: (N,) segment lengths, head first, m.
     """
 
@@ -176,7 +177,8 @@ def measure(samples: Samples, scenario: Scenario, *, transient_cycles: float, wa
     f = scenario.frequency
     track = np.degrees(np.sqrt(np.mean((samples.joint_angles[window]
                                         - samples.commanded[window]) ** 2)))
-    params = {**scenario.as_dict(), "method": method, "recoil": bool(recoil)}
+    params = {**scenario.as_dict(), "method": method, "recoil": bool(recoil),
+              "limits_exceeded": list(scenario.limits_exceeded)}
     return SwimResult(
         time=times, com=coms, heading=heading, joint_angles=samples.joint_angles,
         snout=samples.snout, window=(float(tw[0]), float(tw[-1])), v_x=v_x,

@@ -29,8 +29,8 @@ from sandfish.stepper import DEFAULT_DT
 from sandfish.validation import Param
 
 __all__ = ["Scenario", "JointWave", "FIELDS", "BODIES", "STEPPERS", "BODY_DEFAULTS",
-           "MAX_STEPS", "MAX_SAMPLES", "body_defaults", "mean_axis_angle", "place_on_wave",
-           "resolve_stepper"]
+           "MAX_STEPS", "MAX_SAMPLES", "body_defaults", "gait_limits_exceeded", "mean_axis_angle",
+           "place_on_wave", "resolve_stepper"]
 
 BODIES = ("sandfish", "robot")
 # How a run is stepped: "auto" (the native implicit step where its library loads, else the
@@ -174,8 +174,37 @@ class JointWave:
 
     def peak_angle(self) -> float:
         """Largest commanded hinge angle magnitude over a cycle (64 phases), rad."""
-        phases = np.linspace(0.0, 1.0 / self.frequency, 64, endpoint=False)
-        return float(np.max(np.abs(self.angles(phases))))
+        return float(np.max(np.abs(self.angles(self.cycle_times()))))
+
+    def peak_rate(self) -> float:
+        """Largest commanded hinge speed over a cycle (64 phases), rad/s."""
+        return float(np.max(np.abs(self.rates(self.cycle_times()))))
+
+    def cycle_times(self, phases: int = 64) -> np.ndarray:
+        """``phases`` times spread over one period, s."""
+        return np.linspace(0.0, 1.0 / self.frequency, phases, endpoint=False)
+
+    def limits_exceeded(self, servo) -> tuple[str, ...]:
+        """What this wave asks beyond the joints (:func:`gait_limits_exceeded`)."""
+        return gait_limits_exceeded(self.peak_angle(), self.peak_rate(), servo)
+
+
+def gait_limits_exceeded(peak_angle: float, peak_rate: float, servo) -> tuple[str, ...]:
+    """The one check of a gait against a body's joints: what it exceeds, in words (empty: none).
+
+    Args:
+      peak_angle: largest commanded hinge angle, rad. peak_rate: largest commanded hinge speed,
+        rad/s. servo: the body's :class:`~sandfish.models.spec.ServoSpec` (``ctrl_range``: the
+        joint range, rad; ``speed_limit``: rated no-load speed, rad/s, or None).
+    """
+    out = []
+    if peak_angle > servo.ctrl_range:
+        out.append(f"joint range: needs {math.degrees(peak_angle):.1f} deg, the joints reach "
+                   f"+-{math.degrees(servo.ctrl_range):.0f} deg")
+    if servo.speed_limit is not None and peak_rate > servo.speed_limit:
+        out.append(f"joint speed: needs {peak_rate:.3g} rad/s, the servos are rated "
+                   f"{servo.speed_limit:.3g} rad/s")
+    return tuple(out)
 
 
 @functools.lru_cache(maxsize=128)
@@ -315,16 +344,22 @@ class Scenario:
             raise ValueError(f"the run asks for {samples:.3g} samples ((transient_cycles + "
                              f"cycles) x samples_per_cycle); at most {MAX_SAMPLES:.0e}")
 
+    @property
+    def limits_exceeded(self) -> tuple[str, ...]:
+        """What the gait asks beyond the body's joints (:func:`gait_limits_exceeded`): a joint
+        range is refused at construction, so only a rated speed can be listed. The paper's own
+        runs exceed the robot's rated speed (figure 5b at 2 Hz: 12 rad/s for 7.48 rad/s); the
+        run goes on and its result records this in ``parameters["limits_exceeded"]``."""
+        return self.wave.limits_exceeded(self.spec.servo)
+
     def _check_joint_range(self) -> None:
         # The implicit step has no joint-limit constraints: refuse a gait the joints cannot
         # follow (e.g. the paper's robot beyond xi ~ 1.3, section 6) instead of failing mid-run.
-        peak = self.wave.peak_angle()
-        limit = float(self.spec.servo.ctrl_range)
-        if peak > limit:
-            raise ValueError(
-                f"a_over_lambda = {self.a_over_lambda:g}, xi = {self.xi:g} needs joint angles up "
-                f"to {math.degrees(peak):.1f} deg at n_segments = {self.n_segments}, beyond the "
-                f"{self.body}'s joint range of +-{math.degrees(limit):.0f} deg")
+        for what in self.wave.limits_exceeded(self.spec.servo):
+            if what.startswith("joint range"):
+                raise ValueError(
+                    f"a_over_lambda = {self.a_over_lambda:g}, xi = {self.xi:g} at n_segments = "
+                    f"{self.n_segments} is beyond the {self.body}'s joint range ({what})")
 
 
 def place_on_wave(model, data, wave: JointWave, segment_lengths, t: float = 0.0) -> None:

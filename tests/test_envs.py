@@ -183,3 +183,17 @@ def test_copy_and_pickle_keep_controller_state():
         reference.step(50)
         np.testing.assert_array_equal(clone.data.qpos, reference.data.qpos)
         np.testing.assert_array_equal(clone.data.qvel, reference.data.qvel)
+
+
+def test_gait_beyond_the_joints_is_reported_by_the_one_check():
+    # The robot's gait action accepts beta_0 up to pi/2 and xi up to 1.6: 144 deg of joint
+    # angle, clipped by the servos' 90 deg ctrlrange. sandfish.scenario.gait_limits_exceeded
+    # says so, as it does for simulate and sandfish swim.
+    env = envs.load("robot", "swim", task_kwargs={"random": 0})
+    env.reset()
+    env.step([1.57, 1.6, 1.0])
+    exceeded = env.physics.gait_limits_exceeded()
+    assert exceeded[0].startswith("joint range: needs 143.9 deg")
+    assert exceeded[1].startswith("joint speed:")
+    env.step(env.task.initial_gait)  # the paper's robot gait: A/lambda 0.2 at 0.5 Hz
+    assert env.physics.gait_limits_exceeded() == ()

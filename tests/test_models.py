@@ -10,6 +10,7 @@ import pytest
 
 from sandfish import kinematics, models
 from sandfish.models import constants as C
+from sandfish.scenario import Scenario, gait_limits_exceeded
 from sandfish.targets import target
 
 CASES = [
@@ -230,11 +231,17 @@ def test_robot_servo_tracks_eq_4_2_in_vacuum():
     assert 0.5 * lag < err < 1.5 * lag
 
 
-def test_gait_speed_check_uses_the_servo_rating():
-    spec = models.body_spec("robot")
-    assert models.check_gait_speed(spec, 0.9, 1.0) == pytest.approx(2 * math.pi * 0.9)
-    with pytest.raises(ValueError, match=r"frequency 2.0 Hz .* must be <= 1.32"):
-        models.check_gait_speed(spec, 0.9, 2.0)
+def test_gait_limit_check_uses_the_servo_rating():
+    # eq. 4.2 at beta_0 = 0.9 rad, xi = 1: peak joint speed 2 pi f beta_0 x (a factor < 1 from
+    # the wave's phase difference between neighbours); the rated 7.48 rad/s is passed at 2 Hz.
+    servo = models.body_spec("robot").servo
+    assert gait_limits_exceeded(0.9, 2 * math.pi * 0.9, servo) == ()
+    speed = gait_limits_exceeded(0.9, 2 * math.pi * 2.0 * 0.9, servo)
+    assert len(speed) == 1 and "needs 11.3 rad/s, the servos are rated 7.48 rad/s" in speed[0]
+    assert "joint range: needs 100.0 deg" in gait_limits_exceeded(math.radians(100), 0, servo)[0]
+    assert Scenario("robot", frequency=2.0).limits_exceeded == (
+        "joint speed: needs 11.3 rad/s, the servos are rated 7.48 rad/s",)
+    assert Scenario("robot").limits_exceeded == ()  # the paper's 0.5 Hz robot runs
 
 
 @pytest.mark.parametrize("kwargs, message", [

@@ -180,3 +180,20 @@ def test_dive_with_head_stress_slows_the_tapered_sandfish(tapered_lp):
         swim.simulate(dive_angle_deg=80.0)
     with pytest.raises(ValueError, match="head_stress_factor"):
         swim.simulate(head_stress_factor=-1.0)
+
+
+def test_a_gait_beyond_the_rated_joint_speed_runs_and_is_recorded():
+    # Figure 5b runs the robot at 2 Hz: 11.3 rad/s of joint speed for servos rated 7.48 rad/s
+    # (Hitec HSR-5980SG at 7.4 V, sandfish.models.constants). The run goes on, as the paper's
+    # did, and its result says what was exceeded; the CLI prints it as a note.
+    res = swim.simulate("robot", frequency=2.0, cycles=0.5, transient_cycles=0.0)
+    assert res.parameters["limits_exceeded"] == [
+        "joint speed: needs 11.3 rad/s, the servos are rated 7.48 rad/s"]
+    assert swim.simulate("robot", cycles=0.5, transient_cycles=0.0).parameters[
+        "limits_exceeded"] == []
+    out = subprocess.run([sys.executable, "-m", "sandfish.cli", "swim", "--body", "robot",
+                          "--frequency", "2", "--cycles", "0.5", "--transient-cycles", "0",
+                          "--json"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "note: the gait exceeds the robot's joint speed" in out.stderr
+    assert json.loads(out.stdout)["limits_exceeded"]

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 
 from sandfish.media import medium_names
 from sandfish.scenario import FIELDS, STEPPERS
@@ -84,6 +85,9 @@ def _swim(args) -> int:
     medium = resolve_medium(args) if (args.medium or args.medium_file) else None
     scenario = Scenario(body=args.body, medium=medium, shape=args.shape, stepper=args.stepper,
                         **fields)
+    for what in scenario.limits_exceeded:
+        print(f"sandfish swim: note: the gait exceeds the {args.body}'s {what}",
+              file=sys.stderr)
     if args.inertia_free:
         res = swim.simulate_inertia_free(scenario, recoil=not args.no_recoil)
     else:

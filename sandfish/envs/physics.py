@@ -32,7 +32,7 @@ from sandfish.envs.steppers import make_stepper, resolve_stepper
 from sandfish.granular import DEFAULT_V_EPS, GranularForce, SegmentForces
 from sandfish.media import Medium
 from sandfish.models.spec import BodySpec
-from sandfish.scenario import mean_axis_angle
+from sandfish.scenario import gait_limits_exceeded, mean_axis_angle
 from sandfish.stepper import DEFAULT_DT, ImplicitStepper, check_warnings
 from sandfish.validation import check_in_range
 
@@ -221,6 +221,23 @@ class SwimPhysics(mujoco.Physics):
         u = self.data.userdata
         u[_GAIT_ON] = 1.0
         u[_AMP:_FREQ + 1] = p
+
+    def gait_limits_exceeded(self) -> tuple[str, ...]:
+        """What the current gait (gait mode) asks beyond the body's joints, in words
+        (:func:`sandfish.scenario.gait_limits_exceeded`, the check every run path uses); empty
+        in joints mode or within the limits. The servos' ``ctrlrange`` clips such a gait's
+        targets (e.g. the robot at beta_0 = 1.57 rad, xi = 1.6 is commanded 144 deg and reaches
+        the 90 deg range), so the body then swims another gait than the one set."""
+        u = self.data.userdata
+        if u[_GAIT_ON] < 0.5:
+            return ()
+        params = u[_AMP:_FREQ + 1].copy()
+        phases = np.linspace(0.0, _TWO_PI, 64, endpoint=False)
+        n = self.n_segments
+        angles = np.array([self.GAIT.angles(ph, params, n) for ph in phases])
+        rates = np.array([self.GAIT.rates(ph, params, n) for ph in phases])
+        return gait_limits_exceeded(float(np.max(np.abs(angles))), float(np.max(np.abs(rates))),
+                                    self.spec.servo)
 
     def set_joint_targets(self, targets) -> None:
         """Hold the servo targets ``targets`` (N-1,), rad, for the next step (joints mode);

@@ -15,7 +15,6 @@ from sandfish.models.mjcf import (
     model_xml,
     scene_xml,
 )
-from sandfish.models.robot import check_gait_speed
 from sandfish.models.sandfish import tapered_width
 from sandfish.models.spec import BodySpec, ServoSpec
 
@@ -29,7 +28,6 @@ __all__ = [
     "body_spec",
     "build_model",
     "build_scene",
-    "check_gait_speed",
     "model_filename",
     "model_xml",
     "scene_xml",

@@ -204,8 +204,8 @@ def robot_readme(spec: BodySpec, files: list[str], medium: str, scene_timestep: 
         f"torque 30 kgf cm = {_g(s.torque_limit)} N m (enforced as `forcerange`), range of "
         f"motion +-{_g(math.degrees(s.ctrl_range))} deg (600-2400 us pulses; `ctrlrange` and "
         f"joint `range`), no-load speed 0.14 s/60 deg = {_g(s.speed_limit)} rad/s. MuJoCo's "
-        "position actuator cannot cap speed: `sandfish.models.check_gait_speed` checks a gait "
-        f"against it (eq. 4.2 at A/lambda = 0.2 stays below it up to f = "
+        "position actuator cannot cap speed: `sandfish.scenario.gait_limits_exceeded` checks a "
+        f"gait against it (eq. 4.2 at A/lambda = 0.2 stays below it up to f = "
         f"{_g(s.speed_limit / (2 * math.pi * amp))} Hz). The paper notes that for xi > 1.3 the "
         "angle needed at A/lambda = 0.2 exceeds the servos' range (section 6).",
         *_common_steps(spec),

@@ -10,7 +10,7 @@ from sandfish.models import constants as C
 from sandfish.models.spec import BodySpec, ServoSpec, check_segments
 from sandfish.validation import check_positive
 
-__all__ = ["robot_spec", "check_gait_speed"]
+__all__ = ["robot_spec"]
 
 
 def robot_spec(n_segments: int | None = None, shape: str | None = None, root: str = "planar",
@@ -67,21 +67,3 @@ def robot_spec(n_segments: int | None = None, shape: str | None = None, root: st
                     segment_masses=np.full(n, mass / n), head_drag=drag,
                     servo=servo, burial_depth=C.ROBOT_BURIAL_DEPTH_TOP + height / 2.0,
                     bed_size=C.ROBOT_BED_SIZE, sources=sources)
-
-
-def check_gait_speed(spec: BodySpec, amplitude: float, frequency: float) -> float:
-    """Peak joint speed (rad/s) of a sinusoidal joint wave; ValueError if above the servo's.
-
-    Args:
-      spec: the body (its ``servo.speed_limit``; None means no limit).
-      amplitude: joint-angle amplitude, rad (``beta_0 * xi`` for eq. 4.2).
-      frequency: Hz.
-    """
-    peak = 2.0 * math.pi * float(frequency) * abs(float(amplitude))
-    limit = spec.servo.speed_limit
-    if limit is not None and peak > limit:
-        raise ValueError(
-            f"frequency {frequency!r} Hz at joint amplitude {amplitude!r} rad needs "
-            f"{peak:.3g} rad/s, above the servo's {limit:.3g} rad/s: frequency must be <= "
-            f"{limit / (2.0 * math.pi * abs(float(amplitude))):.3g} Hz")
-    return peak

@@ -41,7 +41,7 @@ class ServoSpec:
       ctrl_range: largest commanded angle magnitude, rad (ctrlrange and joint range).
       torque_limit: largest torque magnitude, N m, or None for unlimited (forcerange).
       speed_limit: rated no-load speed, rad/s, or None. MuJoCo's position actuator cannot cap
-        speed; :func:`sandfish.models.check_gait_speed` checks a gait against it.
+        speed; :func:`sandfish.scenario.gait_limits_exceeded` checks a gait against it.
       armature: rotor inertia added to each joint, kg m^2 (joint ``armature``).
     """
 
