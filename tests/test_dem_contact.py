@@ -1,4 +1,4 @@
-"""The contact law at one contact: the two regularisations of Coulomb friction (kernels._contact).
+"""The contact law at one contact: the two regularisations of Coulomb friction (contact_force).
 
 A contact of fixed overlap along n = +z is sheared at a constant slip velocity along +x, step by
 step, as the DEM integrator would; no particles, no time integration of the grains.
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from sandfish.dem import kernels
+from sandfish.dem.contact import ContactLaw, contact_force
 from sandfish.dem.presets import PRESETS
 
 PRESET = PRESETS["glass-3mm"]
@@ -27,12 +27,12 @@ G_T = 15.0  # kg m^-1/2 s^-1
 def _shear(history: bool, slip_speeds, s=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0)):
     """Tangential force F_x at each step of the slip-velocity sequence ``slip_speeds`` (m/s)."""
     g_t = G_T if history else PRESET.tangential_damping
-    law = (K, 0.0, g_t, K_T if history else 0.0, MU, DT)
+    law = ContactLaw(K, 0.0, g_t, K_T if history else 0.0, MU)
     sx, sy, sz = s
     out = []
     for v in slip_speeds:
-        hit, fx, fy, fz, cx, cy, cz, sx, sy, sz = kernels._contact(
-            *normal, DELTA, v, 0.0, 0.0, law, history, sx, sy, sz)
+        hit, fx, fy, fz, cx, cy, cz, sx, sy, sz = contact_force(
+            *normal, DELTA, v, 0.0, 0.0, law, history, DT, sx, sy, sz)
         assert hit
         if normal == (0.0, 0.0, 1.0):
             assert fz == pytest.approx(F_N, rel=1e-12)

@@ -5,7 +5,10 @@ eq. 3.6, table S1). This package rebuilds that DEM, drags the reference rod thro
 beds, and refits eq. 20 so that an RFT :class:`sandfish.media.Medium` can be derived for any
 grains from first principles.
 
-Modules: ``kernels`` (numba: neighbour lists, contact forces, integration), ``engine``
+Modules: the numba kernels ``neighbours`` (cell lists, half Verlet lists), ``contact`` (eq. 3.6
+at one contact, :class:`~sandfish.dem.contact.ContactLaw`), ``forces`` (grain-grain and wall
+forces), ``intruders`` (rod contacts), ``integrate`` (velocity Verlet, the step loop), ``energy``
+(elastic energy, overlaps) and their structures ``state``; ``engine``
 (:class:`DemSystem`, :class:`Box`, :class:`Intruder`, checkpoints), ``presets`` (table S1 grains
 + DEM numerics), ``collide`` (table S1 restitution experiment), ``bed`` (pouring, volume
 fraction), ``rod_drag`` (drag protocol, CSV), ``fit`` (eq. 20 refit, Medium JSON), ``liggghts``

@@ -1,7 +1,7 @@
 """The soft-sphere DEM system: particle state, a rigid box, an optional moving intruder.
 
 World frame, z up, SI units. Particles are spheres (radius, mass, moment of inertia 2/5 m r^2)
-that interact through the paper's contact law (see :mod:`sandfish.dem.kernels`), with rigid box
+that interact through the paper's contact law (see :mod:`sandfish.dem.contact`), with rigid box
 walls and gravity. A particle with zero inverse mass is fixed (the "grain glued to a plate" of the
 table S1 restitution experiment).
 """
@@ -16,8 +16,19 @@ import numba
 import numpy as np
 from tqdm import tqdm
 
-from sandfish.dem import kernels
+from sandfish.dem.contact import ContactLaw, ContactLaws
+from sandfish.dem.energy import contact_energy_and_overlap
+from sandfish.dem.integrate import forces_now, run
+from sandfish.dem.intruders import (
+    N_FACES,
+    SHAPE_BOX,
+    SHAPE_CYLINDER,
+    RodMotion,
+    intruder_overlap_mask,
+)
+from sandfish.dem.neighbours import NeighbourList
 from sandfish.dem.presets import GRAVITY, DemPreset, get_preset
+from sandfish.dem.state import Container, GrainArrays, Stepping
 from sandfish.io import atomic_path
 
 __all__ = ["Box", "Intruder", "DemSystem", "TANGENTIAL_MODELS"]
@@ -74,7 +85,7 @@ class Intruder:
 
     @property
     def shape_code(self) -> int:
-        return kernels.SHAPE_BOX if self.shape == "box" else kernels.SHAPE_CYLINDER
+        return SHAPE_BOX if self.shape == "box" else SHAPE_CYLINDER
 
     @property
     def rotation(self) -> np.ndarray:
@@ -92,7 +103,7 @@ class Intruder:
 
 
 class DemSystem:
-    """Spheres in a box under gravity, stepped by :func:`sandfish.dem.kernels.run`.
+    """Spheres in a box under gravity, stepped by :func:`sandfish.dem.integrate.run`.
 
     Args:
       preset: a :class:`DemPreset` or its name (contact constants, dt).
@@ -105,7 +116,7 @@ class DemSystem:
       gravity: magnitude (m/s^2) along world -z.
       dt: time step (s), or None for the preset's.
       tangential: "history" (tangential spring, Coulomb cap; the default) or "no_history"
-        (viscous regularisation): see :mod:`sandfish.dem.kernels`.
+        (viscous regularisation): see :mod:`sandfish.dem.contact`.
     """
 
     def __init__(self, preset: str | DemPreset, positions, radii, box: Box, *, fixed=None,
@@ -168,18 +179,20 @@ class DemSystem:
     def n(self) -> int:
         return len(self.rad)
 
-    def _rod_args(self):
+    def _rod_motion(self) -> RodMotion:
+        """The intruder at its current centre, for the kernels (``on`` False without one)."""
         rod = self.intruder
         if rod is None:
             z3 = np.zeros(3)
-            return (False, 0, z3, np.eye(3), np.ones(3), 0.0, z3)
+            return RodMotion(False, 0, z3, np.eye(3), np.ones(3), 0.0, z3)
         c = np.asarray(rod.center, float) + np.asarray(rod.velocity, float) * self.intruder_time
-        return (True, rod.shape_code, c, rod.rotation, np.asarray(rod.half_extents, float),
-                rod.bounding_radius, np.asarray(rod.velocity, float))
+        return RodMotion(True, rod.shape_code, c, rod.rotation,
+                         np.asarray(rod.half_extents, float), rod.bounding_radius,
+                         np.asarray(rod.velocity, float))
 
     def intruder_center(self) -> np.ndarray | None:
         """Current centre (m, world) of the intruder, or None."""
-        return None if self.intruder is None else self._rod_args()[2]
+        return None if self.intruder is None else self._rod_motion().center
 
     def set_intruder(self, intruder: Intruder | None):
         """Place (or remove) the intruder. The grains' contact history on it is kept when only
@@ -197,10 +210,10 @@ class DemSystem:
 
     def overlaps_intruder(self) -> np.ndarray:
         """(N,) bool: particles touching or inside the intruder (all False without one)."""
-        rod_on, shape, c, rot, half, bound, _ = self._rod_args()
-        if not rod_on:
+        rod = self._rod_motion()
+        if not rod.on:
             return np.zeros(self.n, bool)
-        return kernels.intruder_overlap_mask(self.pos, self.rad, shape, c, rot, half, bound)
+        return intruder_overlap_mask(self.pos, self.rad, rod)
 
     def remove_particles(self, mask):
         """Delete the particles where ``mask`` is True (e.g. those overlapping a new intruder)."""
@@ -235,57 +248,59 @@ class DemSystem:
         self.shear_rod[:] = 0.0
         self._forces_valid = False
 
-    def _walls(self):
-        return np.array(self.box.walls, dtype=np.bool_)
+    def _container(self) -> Container:
+        return Container(np.asarray(self.box.lo, float), np.asarray(self.box.hi, float),
+                         np.array(self.box.walls, dtype=np.bool_))
 
-    def _laws(self, dt_shear: float):
-        """(k, G_n, G_t, K_t, mu, dt_shear) of grain pairs, walls and the intruder."""
-        base = (self.k, self.gn, self.gt, self.kt)
-        return tuple((*base, mu, dt_shear) for mu in (self.mu_pp, self.mu_wall, self.mu_bp))
+    def _laws(self) -> ContactLaws:
+        """The eq. 3.6 constants of grain pairs, walls and the intruder."""
+        def law(mu):
+            return ContactLaw(float(self.k), float(self.gn), float(self.gt), float(self.kt),
+                              float(mu))
+        return ContactLaws(law(self.mu_pp), law(self.mu_wall), law(self.mu_bp),
+                           self.tangential == "history")
+
+    def _grain_arrays(self) -> GrainArrays:
+        return GrainArrays(self.pos, self.vel, self.omg, self.frc, self.trq, self.rad,
+                           self.inv_m, self.inv_i, self.shear_wall, self.shear_rod)
+
+    def _neighbour_list(self) -> NeighbourList:
+        return NeighbourList(self.nstart, self.nidx, self.shear)
+
+    def _keep_list(self, nlist: NeighbourList) -> None:
+        self.nstart, self.nidx, self.shear = nlist
 
     def _refresh_forces(self):
-        lo, hi = np.asarray(self.box.lo, float), np.asarray(self.box.hi, float)
-        law_pp, law_wall, law_bp = self._laws(0.0)
-        history = self.tangential == "history"
-        self.nstart, self.nidx, self.shear = kernels.forces_now(
-            self.pos, self.vel, self.omg, self.rad, self.nstart, self.nidx, self.shear, law_pp,
-            law_wall, history, lo, hi, self._walls(), self.shear_wall, self.preset.skin,
-            self.frc, self.trq, numba.get_num_threads() == 1)
-        rod_on, shape, c, rot, half, bound, v = self._rod_args()
-        if rod_on:
-            kernels.intruder_forces(self.pos, self.vel, self.omg, self.rad, shape, c, rot, half,
-                                    bound, v, law_bp, history, self.shear_rod, self.frc,
-                                    self.trq, np.zeros((kernels.N_FACES, 3)))
+        self._keep_list(forces_now(self._grain_arrays(), self._neighbour_list(),
+                                   self._container(), self._rod_motion(), self._laws(),
+                                   float(self.preset.skin), numba.get_num_threads() == 1))
         self._forces_valid = True
 
     # --- stepping ---------------------------------------------------------------------------
     def step(self, nsteps: int, *, viscous: float = 0.0) -> np.ndarray:
         """Advance ``nsteps`` time steps. Returns the intruder's per-face forces (6 x 3, N,
-        world frame; face order in :data:`sandfish.dem.kernels.N_FACES`) averaged over them."""
+        world frame; face order in :data:`sandfish.dem.intruders.N_FACES`) averaged over them."""
         nsteps = int(nsteps)
         if nsteps < 0:
             raise ValueError(f"nsteps must be >= 0, got {nsteps}")
         if not self._forces_valid:
             self._refresh_forces()
-        face_sum = np.zeros((kernels.N_FACES, 3))
+        face_sum = np.zeros((N_FACES, 3))
         if nsteps == 0:
             return face_sum
-        lo, hi = np.asarray(self.box.lo, float), np.asarray(self.box.hi, float)
-        rod_on, shape, c, rot, half, bound, v = self._rod_args()
-        law_pp, law_wall, law_bp = self._laws(self.dt)
-        _, self.nstart, self.nidx, self.shear = kernels.run(
-            self.pos, self.vel, self.omg, self.frc, self.trq, self.rad, self.inv_m, self.inv_i,
-            self.g, self.dt, nsteps, law_pp, law_wall, law_bp, self.tangential == "history", lo,
-            hi, self._walls(), self.preset.skin, self.nstart, self.nidx, self.shear,
-            self.shear_wall, self.shear_rod, rod_on, shape, c, rot, half, bound, v, face_sum,
-            float(viscous), numba.get_num_threads() == 1)
+        rod = self._rod_motion()
+        stepping = Stepping(float(self.dt), self.g, float(self.preset.skin), float(viscous),
+                            numba.get_num_threads() == 1)
+        _, nlist = run(self._grain_arrays(), self._neighbour_list(), self._container(), rod,
+                       self._laws(), stepping, nsteps, face_sum)
+        self._keep_list(nlist)
         if not np.all(np.isfinite(self.pos)):
             raise FloatingPointError(
                 f"DEM state became non-finite after {self.steps + nsteps} steps "
                 f"(dt={self.dt} s too large for this preset?)")
         self.steps += nsteps
         self.time += nsteps * self.dt
-        if rod_on:
+        if rod.on:
             self.intruder_time += nsteps * self.dt
         return face_sum / nsteps
 
@@ -312,11 +327,8 @@ class DemSystem:
 
     # --- diagnostics ------------------------------------------------------------------------
     def _contact_state(self):
-        lo, hi = np.asarray(self.box.lo, float), np.asarray(self.box.hi, float)
-        rod_on, shape, c, rot, half, bound, _ = self._rod_args()
-        return kernels.contact_energy_and_overlap(self.pos, self.rad, self.k, lo, hi,
-                                                  self._walls(), rod_on, shape, c, rot, half,
-                                                  bound)
+        return contact_energy_and_overlap(self.pos, self.rad, float(self.k), self._container(),
+                                          self._rod_motion())
 
     def energy(self) -> dict:
         """Energies (J): kinetic (translation + rotation), gravitational (m g z), elastic."""

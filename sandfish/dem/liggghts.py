@@ -9,7 +9,7 @@ LIGGGHTS 3.8 (Debian package ``liggghts``, binary ``/usr/bin/liggghts``; MPI fro
     history:     F_t = -sqrt(R* delta) (k_t s + m* gamma_t v_t), capped at mu |F_n|
 
 with R* and m* the effective radius and mass (a wall: the grain's) and s the contact's
-tangential displacement. Our law (eq. 3.6, either regularisation of :mod:`sandfish.dem.kernels`)
+tangential displacement. Our law (eq. 3.6, either regularisation of :mod:`sandfish.dem.contact`)
 is the same with, per pair of atom types (converted once, here)::
 
     k_n = k / sqrt(R*),  k_t = K_t / sqrt(R*),  gamma_n = G_n / (sqrt(R*) m*),
