@@ -10,9 +10,10 @@ from sandfish.dem.presets import PRESETS
 
 @pytest.mark.parametrize("preset", ["glass-3mm", "plastic-6mm"])
 def test_restitution_matches_table_s1(preset):
-    # Table S1: e = 0.88 at 0.48 m/s, one grain glued to a plate. The issue's tolerance, 0.02,
-    # covers the law's size dependence (e ranges 0.864-0.886 over the presets' diameters in an
-    # exact ODE solution) plus the O(dt) error of reading the rebound at the preset dt.
+    # Table S1: e = 0.88 (simulation column) at 0.48 m/s, one grain glued to a plate. The
+    # tolerance, 0.02, covers the law's size dependence (measured: e ranges 0.864-0.886 over the
+    # presets' diameters in an exact ODE solution) plus the O(dt) error of reading the rebound
+    # at the preset dt; it is below table S1's experimental spread for glass (0.92 +- 0.03).
     grains = PRESETS[preset].grains
     for d in grains.diameters:
         res = collide(preset, speed=0.48, diameter=d)

@@ -61,10 +61,12 @@ def test_closely_packed_bed_is_denser():
 
 
 def test_force_speed_independent():
-    # Paper section 5.1: granular drag is speed independent below ~40 cm/s; the issue asks for
-    # 10 % between two speeds. Measured, psi = 90, LP: in the user-mode bed (23,228 grains,
-    # 4 cm deep, 2 cm from the walls) 1.537 / 1.634 / 1.840 N at 5 / 10 / 20 cm/s: +6.3 %, then
-    # +12.6 % (rate-strengthening beyond 10 cm/s, reported in REPRODUCTION.md). The tiny beds
+    # Paper section 5.1: granular drag is speed independent below ~40 cm/s. Measured, psi = 90,
+    # LP: in the user-mode bed (23,228 grains, 4 cm deep, 2 cm from the walls) 1.537 / 1.634 /
+    # 1.840 N at 5 / 10 / 20 cm/s: +6.3 %, then +12.6 % (rate-strengthening beyond 10 cm/s,
+    # reported in REPRODUCTION.md). We allow 10 % between 5 and 10 cm/s: the measured 6.3 %
+    # with margin, and twice the paper's < 5 % mean deviation of simulated from measured drag
+    # (section 3, figure S1b), by which each of the two forces could be off. The tiny beds
     # of the other tests rise 12-16 % from 5 to 10 cm/s (3 seeds): too small and shallow for
     # this check, so it pays for the user bed (~4 min on 2 cores).
     cfg = MODES["user"]

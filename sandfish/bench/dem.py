@@ -2,8 +2,9 @@
 
 The bed: ~20,000 bidisperse 3 mm glass grains poured and settled by :func:`pour_bed`
 (12 x 12 cm footprint), stepped at dt = 1e-5 s with the same contact law in both engines:
-LIGGGHTS ``hertz/stiffness`` with ``tangential no_history`` (the issue's benchmark law), then
-both with ``tangential history`` (our default, the one the rod drags use). Runs are interleaved
+LIGGGHTS ``hertz/stiffness`` with ``tangential no_history`` (the law the speed goals of
+BENCHMARKS.md's ratio rows apply to), then both with ``tangential history`` (our default, the
+one the rod drags use). Runs are interleaved
 (ours 1 thread, LIGGGHTS 1 rank, ours 2 threads, LIGGGHTS 2 ranks, repeated) and reported as
 rates and ratios.
 """
@@ -22,7 +23,9 @@ from sandfish.dem.bed import pour_bed
 from sandfish.dem.engine import DemSystem
 from sandfish.dem.liggghts import loop_time, run_liggghts, write_deck
 
-DT = 1e-5  # s, the issue's benchmark step
+# s: the step of every DEM row in BENCHMARKS.md (half the glass-3mm preset's 2e-5 s), kept so
+# that the rates compare across versions
+DT = 1e-5
 
 
 CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "sandfish"

@@ -72,23 +72,17 @@ class DemPreset:
         return self.grains.density * math.pi / 6.0 * diameter**3
 
 
+# Bed preparation (DemPreset.prep): calibrated on 5,000-grain 3 mm beds; the 6 mm plastic preset
+# uses the same friction and drag (each preset gets its own copy of the dict).
+PREP_CALIBRATION = {"lp": (1.0, 0.0), "cp": (0.15, 0.0)}
+
+# name: (dt s, no_history G_t kg m^-1/2 s^-1, skin m); spring_damping 0 for both (see DemPreset)
+_NUMERICS = {"glass-3mm": (2e-5, 250.0, 0.3e-3), "plastic-6mm": (7e-5, 100.0, 0.6e-3)}
+
 PRESETS: dict[str, DemPreset] = {
-    "glass-3mm": DemPreset(
-        grains=GRAINS["glass-3mm"],
-        dt=2e-5,
-        tangential_damping=250.0,
-        spring_damping=0.0,
-        skin=0.3e-3,
-        prep={"lp": (1.0, 0.0), "cp": (0.15, 0.0)},
-    ),
-    "plastic-6mm": DemPreset(
-        grains=GRAINS["plastic-6mm"],
-        dt=7e-5,
-        tangential_damping=100.0,
-        spring_damping=0.0,
-        skin=0.6e-3,
-        prep={"lp": (1.0, 0.0), "cp": (0.15, 0.0)},
-    ),
+    name: DemPreset(grains=GRAINS[name], dt=dt, tangential_damping=g_t, spring_damping=0.0,
+                    skin=skin, prep=dict(PREP_CALIBRATION))
+    for name, (dt, g_t, skin) in _NUMERICS.items()
 }
 
 
