@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import os
+import shutil
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless (as the Makefile): dm_control imports GL
 
@@ -85,6 +86,13 @@ def start_on_gait(body: Body, data: mujoco.MjData, **gait) -> None:
                                      for i in range(body.spec.n_segments - 1)]]] = 0.0
     data.ctrl[:] = wave.angles(0.0)
     mujoco.mj_forward(body.model, data)
+
+
+# Tests that run Debian's LIGGGHTS skip where it is missing (make system-deps installs it, as
+# root; .ci/run does); the rest of the suite needs no system package.
+needs_liggghts = pytest.mark.skipif(
+    shutil.which("liggghts") is None,
+    reason="LIGGGHTS not installed: run `make system-deps` as root (apt-get install liggghts)")
 
 
 @pytest.fixture(scope="session")

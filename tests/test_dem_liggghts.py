@@ -1,9 +1,9 @@
 """LIGGGHTS cross-check of the contact law: the table S1 collision in both engines."""
 
-import shutil
 
 import numpy as np
 import pytest
+from conftest import needs_liggghts
 
 from sandfish.dem import Box, DemSystem
 from sandfish.dem.liggghts import (
@@ -15,9 +15,9 @@ from sandfish.dem.liggghts import (
 )
 
 
+@needs_liggghts
 @pytest.mark.parametrize("preset", ["glass-3mm", "plastic-6mm"])
 def test_liggghts_collision_matches_ours(tmp_path, preset):
-    assert shutil.which("liggghts"), "LIGGGHTS missing: apt-get install liggghts"
     r = 1.6e-3 if preset == "glass-3mm" else 2.935e-3
     box = Box((-5 * r, -5 * r, -5 * r), (5 * r, 5 * r, 10 * r), walls=(False,) * 6)
     ours = DemSystem(preset, [[0, 0, 0], [0, 0, 2.05 * r]], [r, r], box, fixed=[True, False],

@@ -2,15 +2,16 @@
 
 One loosely packed 3 mm glass bed (~8,000 grains, 8.4 x 6.4 x 4.5 cm) is poured once for the
 module; every drag runs on a copy of it (2 cm of travel, steady-state mean over the last cm).
+Slow (minutes on 2 cores; the speed check on a user-size bed alone ~4 min): make test-all.
 """
 
 import dataclasses
 import json
 import math
-import shutil
 
 import numpy as np
 import pytest
+from conftest import needs_liggghts
 
 from sandfish.cli import main as cli_main
 from sandfish.dem.rod_drag import (
@@ -21,6 +22,8 @@ from sandfish.dem.rod_drag import (
     read_csv,
     write_csv,
 )
+
+pytestmark = pytest.mark.slow
 
 CFG = MODES["tiny"]
 
@@ -134,13 +137,13 @@ def test_cli_rod_drag_resume_fit_and_rft(tmp_path, bed, drags, capsys):
     assert data["grains"] == "glass-3mm"
 
 
+@needs_liggghts
 def test_liggghts_drag_matches_ours(tmp_path, bed, drags):
     # Same bed, same rod, same contact law in LIGGGHTS 3.8: the steady-state side force must
     # agree within 15 % or three combined standard errors, whichever is larger (the two runs
     # start identical but granular flow is chaotic, so the samples decorrelate).
     from sandfish.dem.liggghts import export_deck, run_deck
 
-    assert shutil.which("liggghts"), "LIGGGHTS missing: apt-get install liggghts"
     bed_path = tmp_path / "bed.npz"
     bed.system.save(bed_path, packing=bed.packing, volume_fraction=bed.volume_fraction,
                     surface_z=bed.surface_z, settle_time=bed.settle_time)
