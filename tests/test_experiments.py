@@ -194,3 +194,15 @@ def test_killed_worker_loses_no_finished_point(tmp_path):
     resumed = _run(spec, store, SerialExecutor())
     assert resumed.reused == len(finished) and resumed.computed == 8 - len(finished)
     assert resumed.rows == _run(spec, tmp_path / "fresh", SerialExecutor()).rows
+
+
+def test_a_robot_gait_beyond_the_joint_range_is_refused_before_any_point_runs(tmp_path):
+    # Every point's Scenario is built before the first point runs (the kinds' precheck), so a
+    # gait the joints cannot follow (the robot at xi 1.6, A/lambda 0.22: 98 deg; section 6) is
+    # reported with nothing computed or stored.
+    spec = {"name": "xi", "base": {"kind": "simulate", "body": "robot", "a_over_lambda": 0.22,
+                                   "cycles": 0.5, "transient_cycles": 0.0},
+            "grid": {"xi": [1.0, 1.6]}}
+    with pytest.raises(ValueError, match="joint range"):
+        _run(spec, tmp_path / "store", SerialExecutor())
+    assert not (tmp_path / "store").exists() or not any((tmp_path / "store").rglob("*.json"))

@@ -127,6 +127,11 @@ def test_same_seed_same_numbers_bit_for_bit(tapered_lp):
     (dict(body="robot", shape="tapered"), "shape"),
     (dict(medium="mud"), "medium"),
     (dict(depth=-0.01), "depth"),
+    (dict(frequency=1e-6), r"3e\+10 physics steps .* at most 1e\+07"),  # 152 GiB of rows before
+    (dict(cycles=900, transient_cycles=100, samples_per_cycle=1000), "samples"),
+    (dict(v_eps=1e-9), "v_eps"),
+    (dict(stepper="gpu"), "stepper"),
+    (dict(xi=0.05), "xi"),
 ])
 def test_bad_input_names_the_parameter(kwargs, name):
     with pytest.raises(ValueError, match=name):
