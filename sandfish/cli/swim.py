@@ -7,8 +7,8 @@ as :func:`sandfish.simulate`): an option left out takes the body's default.
 from __future__ import annotations
 
 import json
-import os
 
+from sandfish.cli.paths import check_output_file
 from sandfish.media import medium_names
 from sandfish.scenario import FIELDS, STEPPERS
 
@@ -57,17 +57,6 @@ def register(subparsers) -> None:
     p.set_defaults(func=_swim)
 
 
-def _check_output(path: str, option: str) -> None:
-    """ValueError naming ``option`` unless ``path`` can be written (checked before any work)."""
-    folder = os.path.dirname(os.path.abspath(path))
-    if os.path.isdir(path):
-        raise ValueError(f"{option} {path!r} is a directory, not a file")
-    if not os.path.isdir(folder):
-        raise ValueError(f"{option} {path!r}: folder {folder!r} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise ValueError(f"{option} {path!r}: folder {folder!r} is not writable")
-
-
 def _swim(args) -> int:
     from sandfish import swim
     from sandfish.cli.rft import resolve_medium
@@ -78,7 +67,7 @@ def _swim(args) -> int:
     if args.inertia_free and (args.dt is not None or args.stepper != "auto"):
         raise ValueError("--dt and --stepper apply to the MuJoCo simulation, not --inertia-free")
     if args.plot:
-        _check_output(args.plot, "--plot")
+        check_output_file(args.plot, "--plot")
     fields = {field: getattr(args, field) for _, field, _ in _OPTIONS
               if getattr(args, field) is not None}
     medium = resolve_medium(args) if (args.medium or args.medium_file) else None

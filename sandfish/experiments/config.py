@@ -22,13 +22,12 @@ point runs.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import itertools
-import json
 import tomllib
 from pathlib import Path
 
 from sandfish.experiments.points import code_fingerprint, get_kind
+from sandfish.integrity import canonical_json, content_key
 
 __all__ = ["SweepConfig", "Point", "load_config", "config_from_dict", "expand", "point_key",
            "derive_seed"]
@@ -64,21 +63,17 @@ class Point:
     code: str = ""
 
 
-def _canonical(obj) -> str:
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
-
-
 def point_key(kind: str, params: dict, seed: int, code: str = "") -> str:
     """16 hex digits of SHA-256 over the kind, the resolved parameters, the seed and the code
-    fingerprint of the kind's model (:func:`~sandfish.experiments.points.code_fingerprint`)."""
-    text = _canonical({"kind": kind, "params": params, "seed": seed, "code": code})
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    fingerprint of the kind's model (:func:`~sandfish.experiments.points.code_fingerprint`);
+    :func:`sandfish.integrity.content_key`."""
+    return content_key({"kind": kind, "params": params, "seed": seed, "code": code}, 16)
 
 
 def derive_seed(base_seed: int, kind: str, params: dict) -> int:
     """A point's seed: SHA-256 of the base seed, kind and parameters, folded to [0, 2^31 - 1]."""
-    text = _canonical({"base_seed": base_seed, "kind": kind, "params": params})
-    return int(hashlib.sha256(text.encode()).hexdigest()[:8], 16) & _SEED_MAX
+    digest = content_key({"base_seed": base_seed, "kind": kind, "params": params}, 8)
+    return int(digest, 16) & _SEED_MAX
 
 
 def _check_name(name) -> str:
@@ -104,9 +99,9 @@ def config_from_dict(data: dict, name: str | None = None) -> SweepConfig:
     seed = data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= _SEED_MAX:
         raise ValueError(f"seed must be an integer in [0, {_SEED_MAX}], got {seed!r}")
-    base = dict(data.get("base", {}))
     if not isinstance(data.get("base", {}), dict):
         raise ValueError("base must be a table of parameter = value")
+    base = dict(data.get("base", {}))
     if "kind" not in base:
         raise ValueError("base.kind is required: one of rft, inertia_free, simulate")
     kind = get_kind(base.pop("kind"))
@@ -139,10 +134,18 @@ def config_from_dict(data: dict, name: str | None = None) -> SweepConfig:
 def load_config(path: str | Path) -> SweepConfig:
     """Read and validate a TOML sweep config; the sweep's name defaults to the file's stem."""
     p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"config file {str(p)!r} is a directory, not a TOML file")
     if not p.is_file():
         raise ValueError(f"config file {str(p)!r} does not exist")
     try:
-        data = tomllib.loads(p.read_text())
+        text = p.read_bytes().decode("utf-8")
+        data = tomllib.loads(text)
+    except OSError as err:
+        raise ValueError(f"config file {str(p)!r} cannot be read: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise ValueError(f"config file {str(p)!r} is not UTF-8 text (binary? byte "
+                         f"{err.start})") from None
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"config file {str(p)!r} is not valid TOML: {err}") from None
     return config_from_dict(data, name=p.stem)
@@ -162,7 +165,7 @@ def expand(config: SweepConfig) -> list[Point]:
         seed = derive_seed(config.seed, kind.name, params)
         key = point_key(kind.name, params, seed, code)
         if key in seen:
-            raise ValueError(f"grid gives the same point twice ({_canonical(params)}): "
+            raise ValueError(f"grid gives the same point twice ({canonical_json(params)}): "
                              "remove the duplicate value")
         seen[key] = True
         points.append(Point(kind.name, params, seed, key, code))

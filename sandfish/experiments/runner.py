@@ -7,6 +7,13 @@ failed worker, pending points are cancelled, the table of the points finished so
 (sidecar ``complete: false``) and the error is raised again: a rerun computes only what is
 missing. Rows are in grid order whatever order points finish in, so the table is the same bit
 for bit whatever the executor.
+
+A stored record is reused only if it verifies (:meth:`PointStore.load`); one that does not is
+named in a warning (logger ``sandfish.experiments.runner``, file and reason) and computed again.
+Each point in flight holds its lock (:meth:`PointStore.lock`), so two sweeps into one store at
+once compute every point once: a sweep that finds a point locked does the others first, then
+takes the lock when it is free and reuses the other sweep's record (or computes the point if
+the other sweep failed or was killed).
 """
 
 from __future__ import annotations
@@ -14,13 +21,14 @@ from __future__ import annotations
 import concurrent.futures as cf
 import dataclasses
 import importlib.util
+import logging
 import time
 from pathlib import Path
 
 from tqdm import tqdm
 
 from sandfish.experiments.config import Point, SweepConfig, expand
-from sandfish.experiments.executors import open_executor
+from sandfish.experiments.executors import executor_workers, open_executor
 from sandfish.experiments.points import evaluate, get_kind, kind_available
 from sandfish.experiments.store import (
     TABLE_FORMATS,
@@ -29,9 +37,15 @@ from sandfish.experiments.store import (
     versions,
     write_table,
 )
+from sandfish.integrity import IntegrityError
 from sandfish.io import write_json_atomic
+from sandfish.locking import FileLock
 
 __all__ = ["SweepResult", "run_sweep", "KindUnavailable"]
+
+_LOG = logging.getLogger(__name__)
+_POLL_S = 0.2  # how often a sweep looks again at points another sweep is computing, s
+_DEFAULT_WINDOW = 64  # points in flight on an executor of unknown size (Dask)
 
 
 class KindUnavailable(RuntimeError):
@@ -46,6 +60,8 @@ class SweepResult:
       config: the sweep. rows: one dict per point in grid order (finished points only when
       ``complete`` is false). computed / reused: point counts. wall_s: this run's wall time (s).
       table, sidecar: the written files (None when no ``out`` was given).
+      failures: (params, error) of points whose model raised. rejected: (file, reason) of
+      stored records that did not verify and were computed again.
     """
 
     config: SweepConfig
@@ -57,6 +73,7 @@ class SweepResult:
     table: Path | None = None
     sidecar: Path | None = None
     failures: list[tuple[dict, str]] = dataclasses.field(default_factory=list)
+    rejected: list[tuple[str, str]] = dataclasses.field(default_factory=list)
 
 
 def _record(point: Point, result: dict) -> dict:
@@ -115,7 +132,12 @@ def run_sweep(config: SweepConfig, store: str | Path | PointStore, *,
     points = expand(config)
     store = store if isinstance(store, PointStore) else PointStore(store)
     t0 = time.perf_counter()
-    records = {p.key: store.load(p.key) for p in points if store.has(p.key)}
+    records, rejected = {}, []
+    for p in points:
+        if store.has(p.key):
+            record = _load_verified(store, p, rejected)
+            if record is not None:
+                records[p.key] = record
     todo = [p for p in points if p.key not in records]
     reused = len(records)
     if todo and not kind_available(config.kind):
@@ -129,36 +151,85 @@ def run_sweep(config: SweepConfig, store: str | Path | PointStore, *,
     computed, complete, failures = 0, False, []
     bar = tqdm(total=len(points), initial=reused, desc=config.name, unit="pt",
                disable=not progress or not todo, dynamic_ncols=True)
+    running: dict[cf.Future, tuple[Point, FileLock]] = {}
 
-    def harvest(futures, done):
+    def harvest(done):
         nonlocal computed
         for fut in done:
-            point = futures.pop(fut)
-            err = fut.exception()
-            if err is not None:
-                failures.append((point, err))
-            else:
-                rec = _record(point, fut.result())
-                store.save(rec)
-                records[point.key] = rec
-                computed += 1
+            point, lock = running.pop(fut)
+            try:
+                err = fut.exception()
+                if err is not None:
+                    failures.append((point, err))
+                else:
+                    rec = _record(point, fut.result())
+                    store.save(rec)
+                    records[point.key] = rec
+                    computed += 1
+            finally:
+                lock.release()
             bar.update(1)
+
+    broken: list[BaseException] = []
+
+    def start(point, ex) -> bool:
+        """Take ``point``'s lock, then reuse what another sweep finished or submit it. False:
+        another sweep holds the lock (it is computing the point now)."""
+        nonlocal reused
+        lock = store.lock(point.key)
+        if not lock.acquire():
+            return False
+        if store.has(point.key):  # finished by another sweep while it held the lock
+            record = _load_verified(store, point, rejected)
+            if record is not None:
+                lock.release()
+                records[point.key] = record
+                reused += 1
+                bar.update(1)
+                return True
+        try:
+            fut = ex.submit(evaluate, point.kind, point.params, point.seed)
+        except Exception as err:  # noqa: BLE001 - the executor refuses work (a broken pool)
+            lock.release()
+            failures.append((point, err))
+            broken.append(err)
+            return True
+        except BaseException:
+            lock.release()
+            raise
+        running[fut] = (point, lock)
+        harvest([f for f in running if f.done()])
+        return True
 
     try:
         if todo:
             with (open_executor("process") if executor is None
                   else _borrowed(executor)) as ex:
-                futures: dict[cf.Future, Point] = {}
+                window = _window(ex)
+                pending, waiting = list(reversed(todo)), []
                 try:
-                    for p in todo:
-                        futures[ex.submit(evaluate, p.kind, p.params, p.seed)] = p
-                        harvest(futures, [f for f in futures if f.done()])
-                    while futures:
-                        done, _ = cf.wait(futures, return_when=cf.FIRST_COMPLETED)
-                        harvest(futures, done)
+                    while pending or waiting or running:
+                        while pending and len(running) < window and not broken:
+                            point = pending.pop()
+                            if not start(point, ex):  # another sweep computes it now
+                                waiting.append(point)
+                        for point in list(waiting):
+                            if len(running) < window and not broken and start(point, ex):
+                                waiting.remove(point)
+                        if broken:  # nothing more can run: the rest fail with the same error
+                            failures.extend((p, broken[0]) for p in [*pending, *waiting])
+                            pending.clear()
+                            waiting.clear()
+                        if running:
+                            done, _ = cf.wait(running, timeout=_POLL_S if waiting else None,
+                                              return_when=cf.FIRST_COMPLETED)
+                            harvest(done)
+                        elif waiting:
+                            time.sleep(_POLL_S)
                 except BaseException:
-                    for fut in futures:
+                    for fut, (_, lock) in running.items():
                         fut.cancel()
+                        lock.release()
                     raise
         complete = not failures
     finally:
@@ -171,7 +242,25 @@ def run_sweep(config: SweepConfig, store: str | Path | PointStore, *,
         raise RuntimeError(f"sweep {config.name}: {len(failures)} point(s) failed; first "
                            f"{point.params}: {type(err).__name__}: {err}") from err
     return SweepResult(config, rows, computed, reused, wall, complete, table, side,
-                       [(p.params, f"{type(e).__name__}: {e}") for p, e in failures])
+                       [(p.params, f"{type(e).__name__}: {e}") for p, e in failures],
+                       [(str(e.path), e.reason) for e in rejected])
+
+
+def _load_verified(store: PointStore, point: Point, rejected: list) -> dict | None:
+    """The point's stored record if it verifies; else None, with a warning naming the file."""
+    try:
+        return store.load(point)
+    except IntegrityError as err:
+        rejected.append(err)
+        _LOG.warning("store point %s not reused: %s; computing it again", err.path, err.reason)
+        return None
+
+
+def _window(executor) -> int:
+    """Points in flight at once: enough to keep every worker busy, few enough that another
+    sweep into the same store finds the rest unclaimed (each point in flight holds its lock)."""
+    workers = executor_workers(executor)
+    return _DEFAULT_WINDOW if workers is None else 2 * workers
 
 
 class _borrowed:

@@ -2,15 +2,25 @@
 
 Layout of a store folder::
 
-    points/<key>.json     one finished point (kind, params, seed, metrics, wall_s), written
-                          atomically the moment the point finishes: a sweep that is interrupted
-                          or whose worker is killed loses no finished point
+    points/<key>.json     one finished point (key, kind, params, seed, code, metrics, wall_s,
+                          checksum), written atomically the moment the point finishes: a sweep
+                          that is interrupted or whose worker is killed loses no finished point
+    points/<key>.lock     while a sweep computes the point (:class:`sandfish.locking.FileLock`):
+                          another sweep into the same store waits for it instead of computing
+                          it too
     <sweep>.csv           the sweep's table (or .parquet), one row per point, assembled
                           atomically from the records
     <sweep>.json          the sidecar: config, package versions, seeds, keys, wall times
 
 Points are addressed by content (:func:`sandfish.experiments.config.point_key`), so sweeps that
 share points (several figures use the same RFT curve) share the records.
+
+A record is reused only if it proves itself (:func:`sandfish.integrity.read_sealed`): its
+checksum matches its content, its bytes are the ones sandfish writes, and it holds the key,
+kind, parameters, seed and code fingerprint of the point asked for. A record that fails
+(edited, truncated, empty, binary, copied from another point, from older code) raises
+:class:`~sandfish.integrity.IntegrityError` naming the file and the reason; the runner computes
+the point again and overwrites it.
 """
 
 from __future__ import annotations
@@ -18,12 +28,14 @@ from __future__ import annotations
 import csv
 import importlib.metadata
 import io
-import json
+import os
 import platform
 from pathlib import Path
 
 from sandfish.experiments.points import get_kind
-from sandfish.io import atomic_path, write_json_atomic, write_text_atomic
+from sandfish.integrity import read_sealed, write_sealed
+from sandfish.io import atomic_path, write_text_atomic
+from sandfish.locking import FileLock
 
 __all__ = ["PointStore", "rows_from_records", "write_table", "read_table", "versions",
            "TABLE_FORMATS"]
@@ -44,14 +56,30 @@ class PointStore:
         return self.points / f"{key}.json"
 
     def has(self, key: str) -> bool:
-        return self.path(key).is_file()
+        """Whether a file (good or bad) exists for ``key``; :meth:`load` verifies it."""
+        return os.path.lexists(self.path(key))
 
-    def load(self, key: str) -> dict:
-        return json.loads(self.path(key).read_text())
+    def load(self, point) -> dict:
+        """The verified record of ``point`` (a :class:`~sandfish.experiments.config.Point`).
+
+        Raises :class:`~sandfish.integrity.IntegrityError` (file and reason) unless the file's
+        checksum matches and it holds this point's key, kind, parameters, seed and code.
+        """
+        return read_sealed(self.path(point.key), expect={
+            "key": point.key, "kind": point.kind, "params": point.params, "seed": point.seed,
+            "code": point.code})
 
     def save(self, record: dict) -> None:
-        """Write one point's record atomically (temporary name, then rename)."""
-        write_json_atomic(self.path(record["key"]), record)
+        """Write one point's record with its checksum, atomically (temporary name, rename)."""
+        path = self.path(record["key"])
+        if path.is_dir():
+            raise ValueError(f"store {self.root}: {path} is a directory; remove it so that "
+                             "the point can be saved")
+        write_sealed(path, record)
+
+    def lock(self, key: str) -> FileLock:
+        """The (not yet taken) lock a sweep holds while it computes ``key``."""
+        return FileLock(self.points / f"{key}.lock")
 
     def keys(self) -> set[str]:
         if not self.points.is_dir():
