@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from sandfish.cli.sweep import add_executor_args
+import os
+
+from sandfish.cli.paths import check_output_dir, check_output_file
+from sandfish.cli.sweep import add_executor_args, check_store
 from sandfish.experiments.figures import FIGURE_NAMES
 
 
@@ -21,6 +24,11 @@ def _figure(args) -> int:
     from sandfish.experiments.figures import build_figure, figure_sweeps
 
     figure_sweeps(args.name, args.quick)  # every sweep validated before any work
+    check_output_dir(args.out, "--out")
+    for suffix in ("png", "csv"):
+        check_output_file(os.path.join(args.out, f"{args.name}.{suffix}"), "--out",
+                          create_folder=True)
+    check_store(args)
     with open_executor(args.executor, workers=args.workers, scheduler=args.scheduler) as ex:
         res = build_figure(args.name, quick=args.quick, store=args.store, out=args.out,
                            executor=ex, progress=not args.no_progress)

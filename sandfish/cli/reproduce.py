@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from sandfish.cli.sweep import add_executor_args
+import os
+
+from sandfish.cli.paths import check_output_dir, check_output_file
+from sandfish.cli.sweep import add_executor_args, check_store
 
 
 def register(subparsers) -> None:
@@ -18,8 +21,14 @@ def register(subparsers) -> None:
 
 def _reproduce(args) -> int:
     from sandfish.experiments.executors import open_executor
-    from sandfish.experiments.reproduce import reproduce
+    from sandfish.experiments.figures import FIGURE_NAMES
+    from sandfish.experiments.reproduce import TIMING_FILE, reproduce
 
+    check_output_file(args.out, "--out", create_folder=True)
+    check_output_dir(args.figures, "--figures")
+    for name in (*(f"{n}.{s}" for n in FIGURE_NAMES for s in ("png", "csv")), TIMING_FILE):
+        check_output_file(os.path.join(args.figures, name), "--figures", create_folder=True)
+    check_store(args)
     with open_executor(args.executor, workers=args.workers, scheduler=args.scheduler) as ex:
         path = reproduce(quick=args.quick, store=args.store, figures_dir=args.figures,
                          out=args.out, executor=ex, progress=not args.no_progress,

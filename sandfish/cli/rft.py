@@ -5,11 +5,11 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 
 import numpy as np
 
 from sandfish import rft
+from sandfish.cli.paths import check_input_file, check_output_file
 from sandfish.io import write_text_atomic
 from sandfish.media import medium_names
 
@@ -25,9 +25,12 @@ def resolve_medium(args):
     if getattr(args, "medium_file", None):
         from sandfish.dem import load_medium
 
-        if not os.path.isfile(args.medium_file):
-            raise ValueError(f"medium_file {args.medium_file!r} does not exist")
-        return load_medium(args.medium_file)
+        check_input_file(args.medium_file, "--medium-file")
+        try:
+            return load_medium(args.medium_file)
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise ValueError(f"--medium-file {args.medium_file!r} is not a JSON medium file "
+                             f"({err})") from None
     return args.medium
 
 
@@ -108,6 +111,9 @@ def curves_csv(curves) -> str:
 def _curve(args) -> int:
     if not 2 <= args.points <= 10000:
         raise ValueError(f"points must lie in [2, 10000], got {args.points}")
+    check_output_file(args.out, "--out", create_folder=True)
+    if args.csv:
+        check_output_file(args.csv, "--csv", create_folder=True)
     from sandfish.plots import rft_figure, save_figure
 
     fig, curves = rft_figure(resolve_medium(args), n_points=args.points)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
+from sandfish.cli.paths import check_output_dir, check_output_file
 from sandfish.experiments.executors import EXECUTORS
 
 DEFAULT_STORE = "out/store"  # /out/ is git-ignored
@@ -22,6 +24,12 @@ def add_executor_args(p) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def check_store(args) -> None:
+    """--store must be a folder this process can write (with a ``points`` folder in it)."""
+    check_output_dir(args.store, "--store")
+    check_output_dir(os.path.join(args.store, "points"), "--store")
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser("sweep", help="run a sweep config (TOML): grids of points")
     p.add_argument("config", help="sweep config, TOML ([base] kind = ..., [grid] ...)")
@@ -37,12 +45,21 @@ def _sweep(args) -> int:
     from sandfish.experiments.runner import KindUnavailable, run_sweep
 
     config = load_config(args.config)  # every error is found here, before any work
+    check_output_dir(args.out, "--out")
+    for suffix in (args.format, "json"):  # the table and the sidecar
+        check_output_file(os.path.join(args.out, f"{config.name}.{suffix}"), "--out",
+                          create_folder=True)
+    check_store(args)
     with open_executor(args.executor, workers=args.workers, scheduler=args.scheduler) as ex:
         try:
             res = run_sweep(config, args.store, executor=ex, out=args.out, fmt=args.format,
                             progress=not args.no_progress)
         except (KindUnavailable, RuntimeError) as err:
-            print(f"sandfish sweep: error: {err}", file=sys.stderr)
+            hint = ""
+            if type(err.__cause__).__name__ in ("SimulationError", "LinAlgError"):
+                hint = ": the simulation went unstable; lower dt or depth in the config"
+            print(f"sandfish sweep: error: {' '.join(str(err).split())}{hint}",
+                  file=sys.stderr)
             return 1
     print(f"{config.name}: {len(res.rows)} points ({res.computed} computed, {res.reused} from "
           f"the store) in {res.wall_s:.1f} s; wrote {res.table} and {res.sidecar}")

@@ -148,7 +148,10 @@ def load_config(path: str | Path) -> SweepConfig:
                          f"{err.start})") from None
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"config file {str(p)!r} is not valid TOML: {err}") from None
-    return config_from_dict(data, name=p.stem)
+    try:
+        return config_from_dict(data, name=p.stem)
+    except ValueError as err:
+        raise type(err)(f"config file {str(p)!r}: {err}") from None
 
 
 def expand(config: SweepConfig) -> list[Point]:

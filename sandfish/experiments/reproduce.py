@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 import platform
@@ -67,7 +68,15 @@ def _timing(figures_dir: Path, quick: bool, wall: float, computed: int, points: 
     """Record this run; a run that computed every point (a fresh store) is also kept as the
     grid's wall time."""
     path = figures_dir / TIMING_FILE
-    timing = json.loads(path.read_text()) if path.is_file() else {}
+    try:
+        timing = json.loads(path.read_text()) if path.is_file() else {}
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        timing = f"not valid JSON ({err})"
+    if not isinstance(timing, dict):  # damaged: say so, and start the record afresh
+        logging.getLogger(__name__).warning("%s is not a timing record (%s): writing a new one",
+                                            path, timing if isinstance(timing, str) else
+                                            type(timing).__name__)
+        timing = {}
     mode = "quick" if quick else "full"
     entry = {"grid": mode, "wall_s": wall, "computed_points": computed, "points": points,
              "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
