@@ -58,7 +58,12 @@ def content_key(obj, length: int = 16) -> str:
     """
     if not 1 <= length <= 64:
         raise ValueError(f"length must be an integer in [1, 64], got {length!r}")
-    return hashlib.sha256(canonical_json(obj).encode()).hexdigest()[:length]
+    try:
+        text = canonical_json(obj)
+    except ValueError as err:
+        raise ValueError(f"content key: every number must be finite (NaN/Inf cannot name a "
+                         f"result): {err}") from None
+    return hashlib.sha256(text.encode()).hexdigest()[:length]
 
 
 def bytes_digest(data: bytes) -> str:

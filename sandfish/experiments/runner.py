@@ -180,7 +180,9 @@ def run_sweep(config: SweepConfig, store: str | Path | PointStore, *,
         if not lock.acquire():
             return False
         if store.has(point.key):  # finished by another sweep while it held the lock
-            record = _load_verified(store, point, rejected)
+            reported = any(err.path == store.path(point.key) for err in rejected)
+            record = _load_verified(store, point, [] if reported else rejected,
+                                    quiet=reported)
             if record is not None:
                 lock.release()
                 records[point.key] = record
@@ -246,13 +248,17 @@ def run_sweep(config: SweepConfig, store: str | Path | PointStore, *,
                        [(str(e.path), e.reason) for e in rejected])
 
 
-def _load_verified(store: PointStore, point: Point, rejected: list) -> dict | None:
-    """The point's stored record if it verifies; else None, with a warning naming the file."""
+def _load_verified(store: PointStore, point: Point, rejected: list,
+                   quiet: bool = False) -> dict | None:
+    """The point's stored record if it verifies; else None, with a warning naming the file
+    (``quiet``: the file was named already)."""
     try:
         return store.load(point)
     except IntegrityError as err:
         rejected.append(err)
-        _LOG.warning("store point %s not reused: %s; computing it again", err.path, err.reason)
+        if not quiet:
+                _LOG.warning("store point %s not reused: %s; computing it again", err.path,
+                         err.reason)
         return None
 
 
