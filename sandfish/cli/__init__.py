@@ -102,13 +102,6 @@ def main(argv=None) -> int:
     previous = signal.SIG_DFL if previous is None else previous
     try:
         return int(args.func(args) or 0)
-    except ValueError as err:
-        print(f"{name}: error: {_one_line(err)}", file=sys.stderr)
-        return 2
-    except OSError as err:
-        where = f"{err.filename}: " if err.filename else ""
-        print(f"{name}: error: {where}{err.strerror or _one_line(err)}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt as err:
         from sandfish.experiments.executors import Terminated
 
@@ -117,11 +110,18 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return 143 if terminated else 130
     except Exception as err:
-        for types, hint in _expected_failures():
+        for types, hint in _expected_failures():  # before ValueError: LinAlgError is one
             if isinstance(err, types):
                 print(f"{name}: error: {type(err).__name__}: {_one_line(err)}: {hint}",
                       file=sys.stderr)
                 return 2
+        if isinstance(err, ValueError):
+            print(f"{name}: error: {_one_line(err)}", file=sys.stderr)
+            return 2
+        if isinstance(err, OSError):
+            where = f"{err.filename}: " if err.filename else ""
+            print(f"{name}: error: {where}{err.strerror or _one_line(err)}", file=sys.stderr)
+            return 2
         raise
     finally:
         if in_main_thread:
