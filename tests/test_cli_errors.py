@@ -145,7 +145,7 @@ _POSITIVE_OPTIONS = [("swim", o) for o in ("--a-over-lambda", "--frequency", "--
 _FORMS = (repr, "{:e}".format, "{:E}".format, "{:g}".format, "{:.3f}".format, "{:+.2e}".format)
 
 
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=120, deadline=None, database=None)
 @given(target=st.sampled_from(_POSITIVE_OPTIONS),
        value=st.floats(max_value=-1e-300, allow_nan=False) | st.just(-math.inf),
        form=st.sampled_from(_FORMS), joined=st.booleans())

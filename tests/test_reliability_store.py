@@ -97,7 +97,7 @@ CORRUPTIONS = ["truncate", "flip", "insert", "delete", "other point", "binary", 
                "resealed"]
 
 
-@settings(max_examples=300, deadline=None,
+@settings(max_examples=300, deadline=None, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(how=st.sampled_from(CORRUPTIONS), which=st.integers(0, 1), data=st.data())
 def test_every_corruption_of_a_point_file_is_recomputed_and_named(pristine, how, which, data):
@@ -170,7 +170,7 @@ def test_clean_store_is_reused_bit_for_bit(pristine, tmp_path):
                     | st.floats(allow_nan=True, allow_infinity=True),
                     lambda kids: st.lists(kids, max_size=3)
                     | st.dictionaries(st.text(max_size=4), kids, max_size=3), max_leaves=12))
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=150, deadline=None, database=None)
 def test_sealed_records_round_trip_any_json_content(value):
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "r.json"

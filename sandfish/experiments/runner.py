@@ -135,7 +135,7 @@ def run_sweep(config: SweepConfig, store: str | Path | PointStore, *,
     records, rejected = {}, []
     for p in points:
         if store.has(p.key):
-            record = _load_verified(store, p, rejected)
+            record = _load_verified(store, p, rejected, config.name)
             if record is not None:
                 records[p.key] = record
     todo = [p for p in points if p.key not in records]
@@ -181,7 +181,7 @@ def run_sweep(config: SweepConfig, store: str | Path | PointStore, *,
             return False
         if store.has(point.key):  # finished by another sweep while it held the lock
             reported = any(err.path == store.path(point.key) for err in rejected)
-            record = _load_verified(store, point, [] if reported else rejected,
+            record = _load_verified(store, point, [] if reported else rejected, config.name,
                                     quiet=reported)
             if record is not None:
                 lock.release()
@@ -248,7 +248,7 @@ def run_sweep(config: SweepConfig, store: str | Path | PointStore, *,
                        [(str(e.path), e.reason) for e in rejected])
 
 
-def _load_verified(store: PointStore, point: Point, rejected: list,
+def _load_verified(store: PointStore, point: Point, rejected: list, sweep: str,
                    quiet: bool = False) -> dict | None:
     """The point's stored record if it verifies; else None, with a warning naming the file
     (``quiet``: the file was named already)."""
@@ -257,8 +257,8 @@ def _load_verified(store: PointStore, point: Point, rejected: list,
     except IntegrityError as err:
         rejected.append(err)
         if not quiet:
-                _LOG.warning("store point %s not reused: %s; computing it again", err.path,
-                         err.reason)
+                _LOG.warning("sweep %s: store point %s not reused: %s; computing it again",
+                         sweep, err.path, err.reason)
         return None
 
 
