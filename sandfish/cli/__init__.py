@@ -68,19 +68,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _expected_failures() -> tuple:
-    """Exceptions a run may end with that are not bugs: (types, hint) pairs."""
+def _what_to_change(err: Exception) -> str | None:
+    """For a run that failed in an expected way, what the user should change; None for a bug."""
     import numpy as np
 
     from sandfish.native.builder import BuildError
     from sandfish.native.loader import NativeUnavailable
     from sandfish.stepper import SimulationError
 
-    unstable = ("the simulation went unstable; lower --dt (time step) or --depth, or ask for "
-                "gentler forces (smaller --a-over-lambda, --frequency, --head-stress-factor)")
-    return (((SimulationError, np.linalg.LinAlgError), unstable),
-            ((NativeUnavailable, BuildError), "the native step cannot run here; use "
-                                              "--stepper python"))
+    if isinstance(err, SimulationError) and "constraint rows active" in str(err):
+        # sandfish.stepper / plugins/granular/stepper.c: a joint reached its range limit
+        return ("a joint was driven to its range limit by the forces: ask for a smaller "
+                "--a-over-lambda, --depth, --head-stress-factor or --frequency")
+    if isinstance(err, (SimulationError, np.linalg.LinAlgError)):
+        return "the simulation went unstable: lower --dt (time step) or --depth"
+    if isinstance(err, (NativeUnavailable, BuildError)):
+        return "the native step cannot run here: use --stepper python"
+    return None
 
 
 def _one_line(err: BaseException) -> str:
@@ -110,11 +114,11 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return 143 if terminated else 130
     except Exception as err:
-        for types, hint in _expected_failures():  # before ValueError: LinAlgError is one
-            if isinstance(err, types):
-                print(f"{name}: error: {type(err).__name__}: {_one_line(err)}: {hint}",
-                      file=sys.stderr)
-                return 2
+        hint = _what_to_change(err)  # before ValueError: LinAlgError is one
+        if hint is not None:
+            print(f"{name}: error: {type(err).__name__}: {_one_line(err)}; {hint}",
+                  file=sys.stderr)
+            return 2
         if isinstance(err, ValueError):
             print(f"{name}: error: {_one_line(err)}", file=sys.stderr)
             return 2

@@ -55,9 +55,12 @@ def _sweep(args) -> int:
             res = run_sweep(config, args.store, executor=ex, out=args.out, fmt=args.format,
                             progress=not args.no_progress)
         except (KindUnavailable, RuntimeError) as err:
-            hint = ""
-            if type(err.__cause__).__name__ in ("SimulationError", "LinAlgError"):
-                hint = ": the simulation went unstable; lower dt or depth in the config"
+            hint, cause = "", err.__cause__
+            if "constraint rows active" in str(cause):  # a joint reached its range limit
+                hint = ("; a joint was driven to its range limit: smaller a_over_lambda, depth, "
+                        "head_stress_factor or frequency in the config")
+            elif type(cause).__name__ in ("SimulationError", "LinAlgError"):
+                hint = "; the simulation went unstable: lower dt or depth in the config"
             print(f"sandfish sweep: error: {' '.join(str(err).split())}{hint}",
                   file=sys.stderr)
             return 1
