@@ -86,6 +86,9 @@ def watch_parent(parent_pid: int) -> None:
 
     Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``, then a check that the parent did not die before
     the call. Elsewhere (or if prctl fails): a daemon thread polls ``os.getppid()`` every 0.5 s.
+    Linux sends the signal when the parent *thread* that started the worker ends: the pool
+    starts workers in the thread that submits (``ProcessPoolExecutor`` with ``spawn``), so submit
+    from a thread that outlives the pool (the main thread, as :func:`run_sweep` does).
     """
     if sys.platform.startswith("linux"):
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
