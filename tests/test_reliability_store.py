@@ -116,6 +116,27 @@ def test_every_corruption_of_a_point_file_is_recomputed_and_named(pristine, how,
         assert PointStore(store).load(POINTS[which])["key"] == POINTS[which].key  # whole again
 
 
+def test_every_truncation_and_every_bit_flip_is_rejected(pristine, tmp_path):
+    root, _ = pristine
+    raw = _point_file(root).read_bytes()
+    point = POINTS[0]
+    expect = {"key": point.key, "kind": point.kind, "params": point.params, "seed": point.seed,
+              "code": point.code}
+    target = tmp_path / "p.json"
+    damaged = [raw[:k] for k in range(len(raw))]
+    damaged += [raw[:i] + bytes([raw[i] ^ (1 << bit)]) + raw[i + 1:]
+                for i in range(len(raw)) for bit in range(8)]
+    reasons = set()
+    for data in damaged:
+        target.write_bytes(data)
+        with pytest.raises(IntegrityError) as info:
+            read_sealed(target, expect)
+        assert info.value.path == target
+        reasons.add(info.value.reason.split(" (")[0].split(":")[0])
+    assert len(damaged) == 9 * len(raw)
+    assert len(reasons) >= 4, reasons  # empty, not JSON, not UTF-8, checksum, ...
+
+
 def test_rejection_messages_name_the_file_and_the_reason(pristine, tmp_path, caplog):
     root, rows = pristine
     store = tmp_path / "store"
