@@ -30,7 +30,7 @@ from pathlib import Path
 from sandfish.io import write_text_atomic
 
 __all__ = ["CHECKSUM_FIELD", "IntegrityError", "canonical_json", "content_key", "bytes_digest",
-           "seal", "sealed_text", "write_sealed", "read_sealed"]
+           "seal", "sealed_text", "write_sealed", "read_sealed", "verify_sealed"]
 
 CHECKSUM_FIELD = "checksum"
 _CHECKSUM_PREFIX = "sha256:"
@@ -122,6 +122,12 @@ def read_sealed(path: str | os.PathLike, expect: dict | None = None) -> dict:
         raise IntegrityError(p, "is a directory, not a record file") from None
     except OSError as err:
         raise IntegrityError(p, f"cannot be read ({err.strerror or err})") from None
+    return verify_sealed(raw, p, expect)
+
+
+def verify_sealed(raw: bytes, path: str | os.PathLike, expect: dict | None = None) -> dict:
+    """:func:`read_sealed` on bytes already read from ``path`` (named in the error)."""
+    p = Path(path)
     if not raw:
         raise IntegrityError(p, "is empty (0 bytes): the write was cut off")
     try:

@@ -30,6 +30,7 @@ from sandfish.integrity import (
     read_sealed,
     seal,
     sealed_text,
+    verify_sealed,
     write_sealed,
 )
 from sandfish.locking import FileLock
@@ -127,10 +128,9 @@ def test_every_truncation_and_every_bit_flip_is_rejected(pristine, tmp_path):
     damaged += [raw[:i] + bytes([raw[i] ^ (1 << bit)]) + raw[i + 1:]
                 for i in range(len(raw)) for bit in range(8)]
     reasons = set()
-    for data in damaged:
-        target.write_bytes(data)
+    for data in damaged:  # verify_sealed is read_sealed after the read
         with pytest.raises(IntegrityError) as info:
-            read_sealed(target, expect)
+            verify_sealed(data, target, expect)
         assert info.value.path == target
         reasons.add(info.value.reason.split(" (")[0].split(":")[0])
     assert len(damaged) == 9 * len(raw)
