@@ -24,6 +24,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from sandfish.experiments import PointStore, SerialExecutor, config_from_dict, expand, run_sweep
+from sandfish.experiments import runner as runner_module
 from sandfish.integrity import (
     IntegrityError,
     content_key,
@@ -137,7 +138,8 @@ def test_every_truncation_and_every_bit_flip_is_rejected(pristine, tmp_path):
     assert len(reasons) >= 4, reasons  # empty, not JSON, not UTF-8, checksum, ...
 
 
-def test_rejection_messages_name_the_file_and_the_reason(pristine, tmp_path, caplog):
+def test_rejection_messages_name_the_file_and_the_reason(pristine, tmp_path, caplog,
+                                                         monkeypatch):
     root, rows = pristine
     store = tmp_path / "store"
     reasons = {
@@ -171,9 +173,10 @@ def test_rejection_messages_name_the_file_and_the_reason(pristine, tmp_path, cap
     shutil.copy(_point_file(store, 1), target)
     res = _run(store)
     assert "computed from another key" in res.rejected[0][1]
-    # a directory where the point's file belongs: named, not a traceback
+    # a directory where the point's file belongs: named before any work, not a traceback
     shutil.rmtree(store)
     target.mkdir(parents=True)
+    monkeypatch.setattr(runner_module, "evaluate", lambda *a: pytest.fail("work started"))
     with pytest.raises(ValueError, match="is a directory"):
         _run(store)
 

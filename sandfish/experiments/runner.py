@@ -134,6 +134,9 @@ def run_sweep(config: SweepConfig, store: str | Path | PointStore, *,
     t0 = time.perf_counter()
     records, rejected = {}, []
     for p in points:
+        if store.path(p.key).is_dir():  # cannot be overwritten: say so before any work
+            raise ValueError(f"store {store.root}: {store.path(p.key)} is a directory; remove "
+                             "it so that the point can be saved")
         if store.has(p.key):
             record = _load_verified(store, p, rejected, config.name)
             if record is not None:
