@@ -100,25 +100,25 @@ BAD_INVOCATIONS = [
     ("rft eta --medium-file {list_json}", "list.json"),
     ("swim --medium-file {bad_json}", "bad.json"),
     # numbers: negative in every form is a value (then range-checked), never a flag
-    ("swim --frequency -inf", "frequency"),
-    ("swim --frequency -1e-3", "frequency"),
-    ("swim --frequency -1E+2", "frequency"),
-    ("swim --frequency nan", "frequency"),
-    ("swim --frequency 1e400", "frequency"),
-    ("swim --depth -1e-3", "depth"),
-    ("swim --dt -.5e-4", "dt"),
-    ("swim --cycles -Infinity", "cycles"),
-    ("swim --xi=-0.5", "xi"),
-    ("swim --n-segments -1e3", "--n-segments"),
-    ("swim --n-segments -3", "n_segments"),
-    ("swim --samples-per-cycle 1.5", "--samples-per-cycle"),
-    ("swim --dive-angle-deg -1e9", "dive_angle_deg"),
-    ("swim --frequency", "--frequency"),
-    ("rft eta --a-over-lambda -1e-3", "a_over_lambda"),
-    ("rft eta --head-drag -inf", "head_drag"),
-    ("rft curve --out {tmp}/x.png --points -5", "points"),
-    ("sweep {toml} --workers -1 --store {tmp}/st", "workers"),
-    ("sweep {toml} --workers 1e3 --store {tmp}/st", "--workers"),
+    ("swim --frequency -inf", "frequency must be a number in (0, 20] Hz"),
+    ("swim --frequency -1e-3", "got -0.001"),
+    ("swim --frequency -1E+2", "got -100.0"),
+    ("swim --frequency nan", "frequency must be"),
+    ("swim --frequency 1e400", "got inf"),
+    ("swim --depth -1e-3", "depth must be"),
+    ("swim --dt -.5e-4", "dt must be"),
+    ("swim --cycles -Infinity", "cycles must be"),
+    ("swim --xi=-0.5", "xi must be"),
+    ("swim --n-segments -1e3", "invalid int value: '-1e3'"),
+    ("swim --n-segments -3", "n_segments must be"),
+    ("swim --samples-per-cycle 1.5", "invalid int value"),
+    ("swim --dive-angle-deg -1e9", "dive_angle_deg must be"),
+    ("swim --frequency", "--frequency: expected one argument"),
+    ("rft eta --a-over-lambda -1e-3", "a_over_lambda must"),
+    ("rft eta --head-drag -inf", "head_drag must"),
+    ("rft curve --out {tmp}/x.png --points -5", "points must"),
+    ("sweep {toml} --workers -1 --store {tmp}/st", "workers must be"),
+    ("sweep {toml} --workers 1e3 --store {tmp}/st", "invalid int value"),
 ]
 
 
@@ -163,7 +163,7 @@ def test_negative_numbers_in_any_form_are_values(target, value, form, joined):
         code = cli_main(argv)
     lines = buf.getvalue().splitlines()
     assert code == 2 and len(lines) == 1
-    assert option[2:].replace("-", "_") in lines[0], lines
+    assert f"{option[2:].replace('-', '_')} must" in lines[0], lines  # the range, not usage
 
 
 def test_negative_values_in_range_are_accepted():
