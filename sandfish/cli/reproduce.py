@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from sandfish.cli.paths import check_output_dir, check_output_file
+from sandfish.cli.paths import check_input_file, check_output_dir, check_output_file
 from sandfish.cli.sweep import add_executor_args, check_store
 
 
@@ -31,6 +31,8 @@ def _reproduce(args) -> int:
     check_output_dir(args.figures, "--figures")
     for name in (*(f"{n}.{s}" for n in FIGURE_NAMES for s in ("png", "csv")), TIMING_FILE):
         check_output_file(os.path.join(args.figures, name), "--figures", create_folder=True)
+    if args.dem_summary is not None:
+        check_input_file(args.dem_summary, "--dem-summary")
     check_store(args)
     with open_executor(args.executor, workers=args.workers, scheduler=args.scheduler) as ex:
         path = reproduce(quick=args.quick, store=args.store, figures_dir=args.figures,
