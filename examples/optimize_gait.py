@@ -34,7 +34,8 @@ def mean_forward_speed(a_over_lambda: float, frequency: float, cycles: float,
     ``sandfish/swim`` task with the gait action (a_over_lambda, 1, frequency) held."""
     gait = (float(a_over_lambda), 1.0, float(frequency))
     env = envs.load("sandfish", "swim", task_kwargs={
-        "random": 0, "initial_phase": 0.0, "initial_gait": gait, "medium": medium,
+        "random": 0, "initial_phase": 0.0, "initial_gait": gait, "action_scale": "physical",
+        "medium": medium,
         "packing": packing, "time_limit": (transient + cycles) / frequency})
     physics = env.physics
     ts = env.reset()

@@ -36,6 +36,7 @@ def main(argv=None) -> int:
     if not 0.0 < args.seconds <= 60.0:
         raise ValueError(f"--seconds must lie in (0, 60] s, got {args.seconds!r}")
     env = envs.load(args.domain, "swim", task_kwargs={"random": 0, "initial_phase": 0.0,
+                                                      "action_scale": "physical",
                                                       "time_limit": args.seconds})
     gait = env.task.initial_gait  # the paper's gait: A/lambda 0.22 (sandfish), xi 1
     physics = env.physics

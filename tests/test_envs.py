@@ -151,7 +151,7 @@ def test_flat_observation_and_fresh_arrays(domain):
     env = envs.load(domain, "swim", task_kwargs={"time_limit": SHORT[domain]},
                     environment_kwargs={"flat_observation": True})
     assert set(env.observation_spec()) == {control.FLAT_OBSERVATION_KEY}
-    env = _load(domain, "swim", "gait")
+    env = _load(domain, "swim", "gait", action_scale="physical")
     first = env.reset()
     second = env.step(env.task.initial_gait)
     assert second.step_type == dm_env.StepType.MID
@@ -161,7 +161,7 @@ def test_flat_observation_and_fresh_arrays(domain):
 
 @pytest.mark.parametrize("domain", ["sandfish", "robot"])
 def test_render_headless_top_and_tracking(domain):
-    env = _load(domain, "swim", "gait")
+    env = _load(domain, "swim", "gait", action_scale="physical")
     env.reset()
     env.step(env.task.initial_gait)
     for camera in ("top", "track"):
@@ -171,7 +171,7 @@ def test_render_headless_top_and_tracking(domain):
 
 
 def test_copy_and_pickle_keep_controller_state():
-    env = _load("robot", "swim", "gait", seed=3)
+    env = _load("robot", "swim", "gait", seed=3, action_scale="physical")
     env.reset()
     env.step([0.7, 1.2, 0.8])
     physics = env.physics

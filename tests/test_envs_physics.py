@@ -15,7 +15,8 @@ from sandfish.swim import simulate
 
 
 def _env(domain="robot", task="swim", **kw):
-    kwargs = {"random": 0, "initial_phase": 0.0, **kw}
+    # physical actions (the gait parameters themselves) throughout this file
+    kwargs = {"random": 0, "initial_phase": 0.0, "action_scale": "physical", **kw}
     return envs.load(domain, task, task_kwargs=kwargs)
 
 
@@ -186,6 +187,7 @@ def test_swim_efficiently_reward_formula():
 
 @pytest.mark.parametrize(("kwargs", "message"), [
     ({"action_mode": "torque"}, "action_mode must be one of gait, joints"),
+    ({"action_scale": "raw"}, "action_scale must be one of normalized, physical"),
     ({"packing": "XP"}, "packing must be one of LP, CP"),
     ({"medium": "plastic-6mm", "packing": "CP"}, "is not a preset"),
     ({"depth": -0.1}, "depth must lie in"),
@@ -238,7 +240,8 @@ def test_medium_packing_selects_the_preset():
 
 
 def test_control_timestep_is_an_environment_argument():
-    env = envs.load("robot", "swim", environment_kwargs={"control_timestep": 0.01})
+    env = envs.load("robot", "swim", task_kwargs={"action_scale": "physical"},
+                    environment_kwargs={"control_timestep": 0.01})
     assert env.control_timestep() == pytest.approx(0.01)
     env.reset()
     start = env.physics.data.time

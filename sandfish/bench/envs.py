@@ -29,6 +29,7 @@ _CASES = (("sandfish", "swim", "gait", "auto"), ("sandfish", "swim", "gait", "py
 
 def _case(domain, task, mode, stepper, steps, repeats) -> list[Row]:
     env = envs.load(domain, task, task_kwargs={"random": 0, "action_mode": mode,
+                                               "action_scale": "physical",
                                                "time_limit": 1e3, "stepper": stepper})
     physics = env.physics
     n_sub = int(round(env.control_timestep() / physics.timestep()))

@@ -5,7 +5,12 @@ A small suite in the style of ``dm_control.suite``::
     from sandfish import envs
     env = envs.load("sandfish", "swim", task_kwargs={"random": 0})
     ts = env.reset()
-    ts = env.step([0.22, 1.0, 2.0])   # gait mode: A/lambda, xi, f (eq. 4.1)
+    ts = env.step([-0.27, 0.077, -0.14])   # gait mode, normalized: A/lambda, xi, f in [-1, 1]
+
+Actions are normalized to [-1, 1] (the convention of ``dm_control.suite``), mapped linearly onto
+the gait parameters' bounds (eq. 4.1: A/lambda, xi, f) or the servos' ``ctrlrange``; the task
+argument ``action_scale="physical"`` takes them in physical units instead (for experiments:
+``env.step([0.22, 1.0, 2.0])``). ``env.task.physical_scale(env.physics)`` maps between the two.
 
 Domains: ``sandfish`` (:mod:`sandfish.envs.sandfish`, 50-segment tapered lizard, 3 mm glass)
 and ``robot`` (:mod:`sandfish.envs.robot`, N-segment servo robot, 6 mm plastic). Tasks:
@@ -29,10 +34,10 @@ from sandfish.envs import robot, sandfish
 from sandfish.envs.factory import PACKINGS
 from sandfish.envs.physics import SwimPhysics
 from sandfish.envs.steppers import STEPPERS, resolve_stepper
-from sandfish.envs.tasks import ACTION_MODES
+from sandfish.envs.tasks import ACTION_MODES, ACTION_SCALES
 
 __all__ = ["load", "ALL_TASKS", "BENCHMARKING", "TASKS_BY_DOMAIN", "DOMAINS", "ACTION_MODES",
-           "PACKINGS", "STEPPERS", "SwimPhysics", "resolve_stepper"]
+           "ACTION_SCALES", "PACKINGS", "STEPPERS", "SwimPhysics", "resolve_stepper"]
 
 DOMAINS = {"sandfish": sandfish, "robot": robot}
 
@@ -58,7 +63,8 @@ def load(domain_name: str, task_name: str, task_kwargs: dict | None = None,
       domain_name: "sandfish" or "robot".
       task_name: "swim" or "swim_efficiently".
       task_kwargs: the task factory's arguments (``random`` seeds the task, as in dm_control;
-        ``action_mode``, ``medium``, ``packing``, ``depth``, ``n_segments``, ``shape``, ...).
+        ``action_mode``, ``action_scale``, ``medium``, ``packing``, ``depth``, ``n_segments``,
+        ``shape``, ...).
       environment_kwargs: passed to ``control.Environment`` (``control_timestep``,
         ``flat_observation``, ...).
     Raises:

@@ -140,7 +140,8 @@ class Domain:
         return 0.5 * self.physics.GAIT.high[2] * spec.length
 
     def environment(self, task_name: str, *, time_limit=None, random=None,
-                    action_mode: str = "gait", medium=None, packing: str = "LP", depth=None,
+                    action_mode: str = "gait", action_scale: str = "normalized", medium=None,
+                    packing: str = "LP", depth=None,
                     n_segments=None, shape=None, target_speed=None, initial_gait=None,
                     initial_phase=None, cot_ref=None, stepper: str = "auto",
                     environment_kwargs=None) -> control.Environment:
@@ -155,11 +156,11 @@ class Domain:
         if task_name == "swim":
             if cot_ref is not None:
                 raise ValueError("cot_ref is a swim_efficiently argument, not swim's")
-            task = Swim(gait, action_mode, start, speed, initial_phase, random)
+            task = Swim(gait, action_mode, start, speed, initial_phase, random, action_scale)
         else:
             task = SwimEfficiently(gait, action_mode, start, speed,
                                    self.cot_ref if cot_ref is None else cot_ref, spec.mass,
-                                   initial_phase, random)
+                                   initial_phase, random, action_scale)
         return make_environment(physics, task,
                                 self.time_limit if time_limit is None else time_limit,
                                 self.control_timestep, environment_kwargs)
@@ -189,6 +190,10 @@ def task_args_doc(domain: Domain, domain_args: str) -> str:
             "pose).\n"
             f'      action_mode: "gait" ({domain.physics.GAIT.equation} parameters, default) or '
             '"joints" (servo targets).\n'
+            '      action_scale: "normalized" (default: every action element in [-1, 1], mapped '
+            "linearly onto the\n        gait parameters' bounds or the servos' ctrlrange, as "
+            'dm_control.suite) or "physical"\n        (the gait parameters / servo targets in '
+            "their units).\n"
             + domain_args
             + "      initial_phase: wave phase at the start, rad; default drawn from ``random``.\n"
             "      cot_ref: swim_efficiently only: reference cost of transport (dimensionless).\n"

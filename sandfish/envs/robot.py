@@ -24,6 +24,9 @@ index   action          unit      range
 
 **Joints mode**: action = the N-1 servo targets ``motor_i``, rad in [-pi/2, pi/2].
 
+**Action scale**: as the sandfish domain (:mod:`sandfish.envs.sandfish`): "normalized" (default)
+maps every action element in [-1, 1] linearly onto the range above; "physical" takes the values.
+
 Observations and rewards: as the sandfish domain (:mod:`sandfish.envs.sandfish`).
 
 Timing: physics substep 1e-4 s, control step 0.05 s (500 substeps; 40 control steps per

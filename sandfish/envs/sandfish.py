@@ -21,6 +21,11 @@ index   action            unit        range (the paper's studied range)
 **Joints mode**: action = the 49 servo targets ``motor_0 .. motor_48``, rad in [-pi/2, pi/2]
 (held over the control step).
 
+**Action scale** (task argument ``action_scale``): "normalized" (default, the convention of
+``dm_control.suite``): every action element lies in [-1, 1] and maps linearly onto the range
+above (-1 the lower bound, +1 the upper; :class:`sandfish.envs.tasks.ActionScale`), e.g. the
+animal's gait (0.22, 1, 2 Hz) is (-0.267, 0.077, -0.143); "physical": the values themselves.
+
 Observations (all float64):
 
 ====================  =======  ======  =====================================================
