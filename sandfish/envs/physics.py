@@ -9,8 +9,12 @@ targets (:mod:`sandfish.envs.controller`) evaluated at *that substep's* wave pha
 the task sets before the step is held across substeps except the agent's action.
 
 Controller state lives in ``data.userdata`` (slots below), so ``physics.copy()``, pickling (which
-rebuilds the model from its configuration and restores the state) and
-``mj_getState(mjSTATE_INTEGRATION)`` carry it with the MuJoCo state.
+rebuilds the model from its configuration and restores the state),
+``mj_getState(mjSTATE_INTEGRATION)`` and :meth:`SwimPhysics.get_state` /
+:meth:`~SwimPhysics.set_state` (which default to that state) carry it with the MuJoCo state: a
+run restored from a saved state replays bit for bit (tests/test_envs_suite.py). dm_control's own
+default state (qpos, qvel, act) and ``mjSTATE_FULLPHYSICS`` lack ``userdata`` (and ``ctrl``):
+restored from them, the gait controller would carry on from its later phase and parameters.
 
 Frames and units: world frame, z up, SI (m, s, kg, N, rad, W). The bed's free surface is the
 plane ``z = depth`` above the body's mid-plane ``z = 0``; swimming "forward" means along
@@ -116,6 +120,31 @@ class SwimPhysics(mujoco.Physics):
         super().__setstate__(fresh.data)
         self._configure(config)
         mj.mj_setState(self.model.ptr, self.data.ptr, values, _STATE)
+        mj.mj_forward(self.model.ptr, self.data.ptr)
+
+    # --- saved states: the full integration state, controller included ----------------------
+    def get_state(self, sig=None) -> np.ndarray:
+        """The state that restores a run exactly: ``mj_getState`` of ``sig``, by default
+        ``mjSTATE_INTEGRATION`` (time, qpos, qvel, act, plugin state, ctrl, applied forces,
+        ``userdata`` with the controller's phase and parameters). dm_control's default (qpos,
+        qvel, act) would drop the controller state."""
+        return super().get_state(_STATE if sig is None else sig)
+
+    def set_state(self, physics_state, sig=None) -> None:
+        """Restore a state of :meth:`get_state` (``mj_setState`` of ``sig``, by default
+        ``mjSTATE_INTEGRATION``) and refresh derived quantities (``mj_forward``), so that
+        observations read at once match those at the time it was saved.
+
+        Raises:
+          ValueError: ``physics_state`` is not a vector of ``mj_stateSize(model, sig)``.
+        """
+        sig = _STATE if sig is None else sig
+        values = np.asarray(physics_state, dtype=np.float64)
+        size = mj.mj_stateSize(self.model.ptr, sig)
+        if values.shape != (size,):
+            raise ValueError(f"physics_state must have shape ({size},) for state signature "
+                             f"{int(sig)}, got shape {values.shape}")
+        super().set_state(values, sig)
         mj.mj_forward(self.model.ptr, self.data.ptr)
 
     # --- configuration ----------------------------------------------------------------------
