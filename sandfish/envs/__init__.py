@@ -21,9 +21,10 @@ Modules, in the shape of ``dm_control.suite``: the domains (:mod:`~sandfish.envs
 :mod:`~sandfish.envs.robot`: gait, defaults, task factories) are built from
 :mod:`~sandfish.envs.scene` (the MJCF), :mod:`~sandfish.envs.steppers` (which implicit step
 runs), :mod:`~sandfish.envs.controller` (the gait controller), :mod:`~sandfish.envs.physics`
-(:class:`SwimPhysics`: stepping, controller state, physics quantities),
-:mod:`~sandfish.envs.tasks` (the tasks and rewards) and :mod:`~sandfish.envs.factory` (task
-arguments to an environment).
+(:class:`SwimPhysics`: stepping, controller state, saved states, physics quantities),
+:mod:`~sandfish.envs.tasks` (the tasks, rewards and action scaling) and
+:mod:`~sandfish.envs.factory` (task arguments to an environment). :mod:`sandfish.envs.gym`
+(imported on its own) registers the tasks with Gymnasium (``sandfish/Swim-v0``, ...).
 """
 
 from __future__ import annotations
