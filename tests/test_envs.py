@@ -189,7 +189,7 @@ def test_gait_beyond_the_joints_is_reported_by_the_one_check():
     # The robot's gait action accepts beta_0 up to pi/2 and xi up to 1.6: 144 deg of joint
     # angle, clipped by the servos' 90 deg ctrlrange. sandfish.scenario.gait_limits_exceeded
     # says so, as it does for simulate and sandfish swim.
-    env = envs.load("robot", "swim", task_kwargs={"random": 0})
+    env = envs.load("robot", "swim", task_kwargs={"random": 0, "action_scale": "physical"})
     env.reset()
     env.step([1.57, 1.6, 1.0])
     exceeded = env.physics.gait_limits_exceeded()
