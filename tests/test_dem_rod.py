@@ -16,10 +16,12 @@ from conftest import needs_liggghts
 from sandfish.cli import main as cli_main
 from sandfish.dem.rod_drag import (
     MODES,
+    bed_key,
     drag_once,
     drag_setup,
     prepare_bed,
     read_csv,
+    save_bed,
     write_csv,
 )
 
@@ -106,9 +108,7 @@ def test_perpendicular_force_rises_to_maximum_at_90(drags):
 
 def test_cli_rod_drag_resume_fit_and_rft(tmp_path, bed, drags, capsys):
     out = tmp_path / "tiny.csv"
-    bed.system.save(tmp_path / "tiny.csv.bed.npz", packing=bed.packing,
-                    volume_fraction=bed.volume_fraction, surface_z=bed.surface_z,
-                    settle_time=bed.settle_time)
+    save_bed(bed, tmp_path / "tiny.csv.bed.npz", bed_key(CFG))
     args = ["dem", "rod-drag", "--mode", "tiny", "--angles", "0", "30", "45", "90", "--quiet",
             "--out", str(out)]
     # a table computed with another speed is never mixed into this one
@@ -145,8 +145,7 @@ def test_liggghts_drag_matches_ours(tmp_path, bed, drags):
     from sandfish.dem.liggghts import export_deck, run_deck
 
     bed_path = tmp_path / "bed.npz"
-    bed.system.save(bed_path, packing=bed.packing, volume_fraction=bed.volume_fraction,
-                    surface_z=bed.surface_z, settle_time=bed.settle_time)
+    save_bed(bed, bed_path, bed_key(CFG))
     deck = export_deck(CFG, tmp_path / "lig", 90.0, bed_path=bed_path)
     rows, meta = read_csv(run_deck(deck))
     ours, theirs = drags[90.0], rows[0]

@@ -283,15 +283,11 @@ def read_final_state(folder: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]
 
 def _drag_system(cfg, psi_deg: float, bed_path=None):
     """Bed with the rod inserted as :func:`sandfish.dem.rod_drag.drag_once` does (no relax)."""
-    from sandfish.dem.rod_drag import DragConfig, insert_rod, prepare_bed
+    from sandfish.dem.rod_drag import DragConfig, bed_key, insert_rod, load_bed, prepare_bed
 
     assert isinstance(cfg, DragConfig)
     if bed_path is not None:
-        from sandfish.dem.bed import Bed
-
-        system, m = DemSystem.load(bed_path)
-        bed = Bed(system, str(m["packing"]), float(m["volume_fraction"]), float(m["surface_z"]),
-                  float(m["settle_time"]))
+        bed = load_bed(bed_path, bed_key(cfg))
     else:
         bed = prepare_bed(cfg)
     system, rod = insert_rod(bed, cfg, psi_deg, cfg.depth)
@@ -336,14 +332,12 @@ def run_deck(deck: str | os.PathLike, ranks: int = 1) -> Path:
 
 def rod_drag_liggghts(cfg, out: str | os.PathLike, ranks: int = 1, progress: bool = True):
     """Every angle of ``cfg`` through LIGGGHTS on our bed; one CSV like :func:`rod_drag`."""
-    from sandfish.dem.rod_drag import prepare_bed, read_csv, write_csv
+    from sandfish.dem.rod_drag import bed_key, prepare_bed, read_csv, save_bed, write_csv
 
     out = Path(out)
     bed_path = out.with_name(out.name + ".bed.npz")
     if not bed_path.exists():
-        bed = prepare_bed(cfg, progress=progress)
-        bed.system.save(bed_path, packing=bed.packing, volume_fraction=bed.volume_fraction,
-                        surface_z=bed.surface_z, settle_time=bed.settle_time)
+        save_bed(prepare_bed(cfg, progress=progress), bed_path, bed_key(cfg))
     results, meta = [], {}
     t0 = time.perf_counter()
     for psi in cfg.angles_deg:

@@ -34,6 +34,14 @@ from sandfish import media
 from sandfish.dem.bed import Bed, pour_bed
 from sandfish.dem.engine import DemSystem, Intruder
 from sandfish.dem.presets import get_preset
+from sandfish.integrity import (
+    CHECKSUM_FIELD,
+    IntegrityError,
+    bytes_digest,
+    content_key,
+    read_sealed,
+    write_sealed,
+)
 from sandfish.io import write_text_atomic
 
 __all__ = ["DragConfig", "DragResult", "MODES", "drag_once", "rod_drag", "prepare_bed",
@@ -223,20 +231,31 @@ def drag_once(bed: Bed, cfg: DragConfig, psi_deg: float, depth: float | None = N
 
 
 def write_csv(path: str | os.PathLike, results: Sequence[DragResult], meta: dict) -> Path:
-    """Write results as CSV with ``# key: value`` header lines (atomically)."""
-    lines = [f"# {k}: {v}" for k, v in meta.items()]
-    lines.append(",".join(CSV_COLUMNS))
-    for r in results:
-        lines.append(",".join(f"{v:.6g}" for v in r.row()))
-    return write_text_atomic(path, "\n".join(lines) + "\n")
+    """Write results as CSV with ``# key: value`` header lines (atomically); the line
+    ``# checksum: sha256:...`` covers every other line, so an edited table is caught."""
+    head = [f"# {k}: {v}" for k, v in meta.items() if k != CHECKSUM_FIELD]
+    body = [",".join(CSV_COLUMNS), *(",".join(f"{v:.6g}" for v in r.row()) for r in results)]
+    digest = bytes_digest("\n".join(head + body).encode())
+    return write_text_atomic(path, "\n".join([*head, f"# {CHECKSUM_FIELD}: {digest}", *body])
+                             + "\n")
 
 
-def read_csv(path: str | os.PathLike) -> tuple[list[DragResult], dict]:
-    """Read a rod-drag CSV (ours or converted from LIGGGHTS). Returns (results, meta)."""
+def read_csv(path: str | os.PathLike, verify: bool = False) -> tuple[list[DragResult], dict]:
+    """Read a rod-drag CSV (ours or converted from LIGGGHTS). Returns (results, meta).
+
+    ``verify``: the table must carry its checksum, match it and hold only finite numbers (a
+    table to resume from); otherwise a checksum, where present, is still checked.
+    Raises ValueError naming the file: not UTF-8 text, no header, bad columns, a value that is
+    not a number, a checksum that does not match.
+    """
     meta: dict = {}
     rows: list[DragResult] = []
     header = None
-    for line in Path(path).read_text().splitlines():
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a rod-drag table (not UTF-8 text)") from None
+    for number, line in enumerate(text.splitlines(), 1):
         if not line.strip():
             continue
         if line.startswith("#"):
@@ -249,11 +268,62 @@ def read_csv(path: str | os.PathLike) -> tuple[list[DragResult], dict]:
                 raise ValueError(f"{path}: columns must be {','.join(CSV_COLUMNS)}, "
                                  f"got {line!r}")
             continue
-        vals = [float(v) for v in line.split(",")]
-        rows.append(DragResult(*vals))
+        try:
+            vals = [float(v) for v in line.split(",")]
+            rows.append(DragResult(*vals))
+        except (TypeError, ValueError):
+            raise ValueError(f"{path}: line {number} is not a row of {len(CSV_COLUMNS)} "
+                             f"numbers: {line!r}") from None
     if header is None:
         raise ValueError(f"{path}: no CSV header line found")
+    stored = meta.pop(CHECKSUM_FIELD, None)
+    if stored is not None or verify:
+        if stored is None:
+            raise ValueError(f"{path}: the table has no checksum line (written by an older "
+                             "sandfish, or edited): it cannot be resumed; pass another out")
+        covered = [ln for ln in text.splitlines() if not ln.startswith(f"# {CHECKSUM_FIELD}:")]
+        if bytes_digest("\n".join(covered).encode()) != stored:
+            raise ValueError(f"{path}: checksum does not match the table: a value was changed "
+                             "after it was written; it cannot be reused")
+    if verify:
+        bad = [r.psi_deg for r in rows if not all(math.isfinite(v) for v in r.row())]
+        if bad:
+            raise ValueError(f"{path}: rows at psi = {bad} deg hold NaN/Inf; it cannot be reused")
     return rows, meta
+
+
+def bed_key(cfg: DragConfig) -> str:
+    """Names a settled bed by what it was prepared from (preset, packing, box, fill, seed,
+    contact law): a bed checkpoint is reused only for the same key."""
+    return content_key({"preset": cfg.preset, "packing": cfg.packing,
+                        "footprint_m": list(cfg.footprint), "fill_height_m": cfg.fill_height,
+                        "seed": cfg.seed, "contact": CONTACT_VERSION})
+
+
+def save_bed(bed: Bed, path: str | os.PathLike, key: str) -> None:
+    """Checkpoint a settled bed: ``path`` (npz) and ``<path>.json``, a sealed record of the
+    bed's key and the npz bytes' digest (:mod:`sandfish.integrity`)."""
+    bed.system.save(path, packing=bed.packing, volume_fraction=bed.volume_fraction,
+                    surface_z=bed.surface_z, settle_time=bed.settle_time, bed_key=key)
+    write_sealed(f"{path}.json", {"bed_key": key,
+                                  "npz_sha256": bytes_digest(Path(path).read_bytes())})
+
+
+def load_bed(path: str | os.PathLike, key: str) -> Bed:
+    """A bed checkpoint of :func:`save_bed`, verified: ValueError naming the file if its record
+    is missing or damaged, its bytes changed, or it was prepared for another key."""
+    path = Path(path)
+    try:
+        record = read_sealed(f"{path}.json", expect={"bed_key": key})
+    except IntegrityError as err:
+        raise ValueError(f"bed checkpoint {path} cannot be reused: {err.reason} "
+                         f"({err.path.name}); delete it to prepare the bed again") from None
+    if bytes_digest(path.read_bytes()) != record["npz_sha256"]:
+        raise ValueError(f"bed checkpoint {path} cannot be reused: its bytes changed since it "
+                         "was written; delete it to prepare the bed again")
+    system, m = DemSystem.load(path)
+    return Bed(system, str(m["packing"]), float(m["volume_fraction"]), float(m["surface_z"]),
+               float(m["settle_time"]))
 
 
 def drag_setup(cfg: DragConfig) -> dict[str, str]:
@@ -279,20 +349,18 @@ def rod_drag(cfg: DragConfig, out: str | os.PathLike, *, progress: bool = True,
     setup = drag_setup(cfg)
     done: dict[float, DragResult] = {}
     if resume and out.exists():
-        rows, old = read_csv(out)
+        rows, old = read_csv(out, verify=True)
         for key, value in setup.items():
             if old.get(key) != value:
                 raise ValueError(f"{out} was written with {key} = {old.get(key)!r}, this run "
                                  f"has {value!r}: pass another out (or resume=False)")
         done = {r.psi_deg: r for r in rows}
+    key = bed_key(cfg)
     if resume and bed_path.exists():
-        system, m = DemSystem.load(bed_path)
-        bed = Bed(system, str(m["packing"]), float(m["volume_fraction"]),
-                  float(m["surface_z"]), float(m["settle_time"]))
+        bed = load_bed(bed_path, key)
     else:
         bed = prepare_bed(cfg, progress=progress)
-        bed.system.save(bed_path, packing=bed.packing, volume_fraction=bed.volume_fraction,
-                        surface_z=bed.surface_z, settle_time=bed.settle_time)
+        save_bed(bed, bed_path, key)
     meta = {**setup, "grains": bed.system.n, "volume_fraction": f"{bed.volume_fraction:.4f}",
             "surface_z_m": f"{bed.surface_z:.5f}", "dt_s": bed.system.dt,
             "engine": "sandfish.dem"}
