@@ -74,9 +74,6 @@ def _swim(args) -> int:
     medium = resolve_medium(args) if (args.medium or args.medium_file) else None
     scenario = Scenario(body=args.body, medium=medium, shape=args.shape, stepper=args.stepper,
                         **fields)
-    for what in scenario.limits_exceeded:
-        print(f"sandfish swim: note: the gait exceeds the {args.body}'s {what}",
-              file=sys.stderr)
     if args.inertia_free:
         res = swim.simulate_inertia_free(scenario, recoil=not args.no_recoil)
     else:
@@ -90,6 +87,9 @@ def _swim(args) -> int:
               f"A/lambda fitted = {m['a_over_lambda_fitted']:.3f}, "
               f"speed = {m['speed_per_cycle']:.3f} bl/cycle, "
               f"yaw = {m['yaw_amplitude_deg']:.1f} deg", flush=True)
+    for what in scenario.limits_exceeded:  # after the result: a failed run stays one line
+        print(f"sandfish swim: note: the gait exceeds the {args.body}'s {what}",
+              file=sys.stderr)
     if args.plot:
         # after the result is out: a failed plot loses nothing computed
         from sandfish.plots import save_figure, swim_figure
