@@ -15,7 +15,17 @@ import mujoco
 import numpy as np
 
 from sandfish.native.loader import library
-from sandfish.native.stepper import SOLVERS, status_error
+from sandfish.native.stepper import (
+    C_INT_MAX,
+    SOLVERS,
+    check_count,
+    check_dt,
+    check_model,
+    check_pair,
+    check_solver,
+    control_rows,
+    status_error,
+)
 from sandfish.stepper import DEFAULT_DT, Servos, check_warnings
 
 __all__ = ["rollout_batch"]
@@ -29,42 +39,60 @@ def rollout_batch(models: mujoco.MjModel | Sequence[mujoco.MjModel],
     """Advance every ``datas[i]`` by ``ctrl.shape[1]`` implicit steps of ``dt`` s, in parallel.
 
     Args:
-      models: one model (shared, read only) or one per data; each with the sandfish.granular
-        plugin.
-      datas: the data of each rollout, advanced in place (distinct objects).
-      ctrl: (B, T, nu) control rows per rollout and step (B = len(datas)).
+      models: one model (shared, read only) or a sequence of one per data; each with the
+        sandfish.granular plugin.
+      datas: a sequence (list or tuple) of the rollouts' data, each made for its model
+        (``mujoco.MjData(model)``), advanced in place (distinct objects).
+      ctrl: (B, T, nu) control rows per rollout and step (B = len(datas)), real and finite.
       dt: timestep, s, in (0, 1e-2].
-      threads: worker threads (>= 1).
+      threads: worker threads, an integer >= 1 (more than B start B).
       solver: "tree" or "dense" (:data:`sandfish.native.stepper.SOLVERS`).
+    Every argument is checked before any native code runs.
+
     Raises:
-      ValueError: mismatched shapes, a model without the plugin, shared data, bad dt/threads.
+      ValueError: mismatched shapes or lengths, a data made for another model (see
+        :func:`sandfish.native.stepper.check_pair`), a model without the plugin, shared data,
+        bad dt/threads/solver, non-finite controls.
       SimulationError: a rollout went unstable or MuJoCo warned (the first failing index named).
     """
-    lib = library()
+    if isinstance(datas, mujoco.MjData) or not isinstance(datas, Sequence):
+        raise ValueError("datas must be a list or tuple of mujoco.MjData (one per rollout), "
+                         f"got {type(datas).__name__}")
     b = len(datas)
-    ms = [models] * b if isinstance(models, mujoco.MjModel) else list(models)
-    if len(ms) != b or b == 0:
-        raise ValueError(f"need one model per data (or one shared), got {len(ms)} for {b}")
-    if len({id(d) for d in datas}) != b:
-        raise ValueError("each rollout needs its own MjData")
-    if solver not in SOLVERS:
-        raise ValueError(f"solver must be one of {tuple(SOLVERS)}, got {solver!r}")
-    if not (isinstance(threads, int) and threads >= 1):
-        raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
-    v = float(dt)
-    if not (np.isfinite(v) and 0.0 < v <= 1e-2):
-        raise ValueError(f"dt must lie in (0, 1e-2] s, got {dt!r}")
-    c = np.ascontiguousarray(ctrl, dtype=float)
+    if b == 0:
+        raise ValueError("datas must hold at least one MjData, got none")
+    if b > C_INT_MAX:
+        raise ValueError(f"datas holds {b} rollouts, more than {C_INT_MAX}")
+    if isinstance(models, mujoco.MjModel):
+        ms = [models] * b
+    elif isinstance(models, Sequence):
+        ms = list(models)
+    else:
+        raise ValueError("models must be a mujoco.MjModel or a list or tuple of them, "
+                         f"got {type(models).__name__}")
+    if len(ms) != b:
+        raise ValueError(f"need one model per data (or one shared), got {len(ms)} models for "
+                         f"{b} datas")
+    for i, m in enumerate(ms):
+        check_model(f"models[{i}]", m)
+    for i, (m, d) in enumerate(zip(ms, datas, strict=True)):
+        check_pair(m, d, "models[0]" if isinstance(models, mujoco.MjModel) else f"models[{i}]",
+                   f"datas[{i}]")
+    if len({d._address for d in datas}) != b:
+        raise ValueError("each rollout needs its own MjData (datas holds one twice)")
+    solver = check_solver(solver)
+    threads = check_count("threads", threads, lo=1)
+    v = check_dt(dt)
     nu = ms[0].nu
-    if c.ndim != 3 or c.shape[0] != b or c.shape[2] != nu:
-        raise ValueError(f"ctrl must have shape ({b}, T, {nu}), got {c.shape}")
-    if not np.all(np.isfinite(c)):
-        raise ValueError("ctrl must be finite")
-    for m in {id(m): m for m in ms}.values():
+    for i, m in enumerate(ms):
         if m.nu != nu:
-            raise ValueError("all models must have the same number of actuators")
+            raise ValueError(f"all models must have the same number of actuators: models[0] has "
+                             f"{nu}, models[{i}] has {m.nu}")
+    c = control_rows("ctrl", ctrl, (b, None, nu))
+    lib = library()
+    for i, m in {m._address: (i, m) for i, m in reversed(list(enumerate(ms)))}.values():
         if lib.sandfish_granular_instance(m._address) < 0:
-            raise ValueError("model has no sandfish.granular plugin instance")
+            raise ValueError(f"models[{i}] has no sandfish.granular plugin instance")
         Servos(m)
     vp = ctypes.c_void_p
     mptr = (vp * b)(*[m._address for m in ms])
@@ -72,7 +100,7 @@ def rollout_batch(models: mujoco.MjModel | Sequence[mujoco.MjModel],
     rows = (_DP * b)(*[c[i].ctypes.data_as(_DP) for i in range(b)])
     status = (ctypes.c_int * b)()
     failed = (ctypes.c_int * b)()
-    if lib.sandfish_implicit_batch(b, mptr, dptr, c.shape[1], v, rows, threads,
+    if lib.sandfish_implicit_batch(b, mptr, dptr, c.shape[1], v, rows, min(threads, b),
                                    SOLVERS[solver], status, failed):
         raise RuntimeError("could not start the worker threads")
     for i in range(b):
