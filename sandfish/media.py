@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -43,6 +44,9 @@ __all__ = [
     "medium_names",
     "fit_force_law",
     "medium_from_table",
+    "medium_from_dict",
+    "MAX_FIT_CONSTANT",
+    "RESISTANCE_GRID_POINTS",
 ]
 
 # --- unit conversions, used only where the paper's numbers are typed in -------------------------
@@ -57,6 +61,13 @@ _G_PER_CM3 = 1e3  # kg/m^3 per g/cm^3
 # centre below the free surface) as the depth at which the fits hold. Wave efficiency does not
 # depend on this choice (every force scales by the same factor); only absolute forces do.
 REFERENCE_DEPTH_M = 7.6 * _CM  # Ref: supplement figure S1 caption
+
+_FIT_KEYS = ("c_s", "c_f", "c_l", "gamma")
+# Angles on which a fit's forces are checked to oppose the motion (plus F_par's exact minimum).
+RESISTANCE_GRID_POINTS = 1001
+# Largest |constant| of a ForceFit: table S3's are below 50 N; up to 1e100 the law's
+# (gamma sin psi)^2 and every stress stay finite in double precision (overflow near 1e154).
+MAX_FIT_CONSTANT = 1e100
 
 
 def _check_psi(psi, name: str = "psi") -> np.ndarray:
@@ -87,6 +98,16 @@ class ForceFit:
     c_l: float
     gamma: float
 
+    def __post_init__(self):
+        for key in _FIT_KEYS:
+            value = getattr(self, key)
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+                raise ValueError(f"ForceFit.{key} must be a real number (N, or dimensionless "
+                                 f"for gamma), got {value!r}")
+            if not (math.isfinite(value) and abs(value) <= MAX_FIT_CONSTANT):
+                raise ValueError(f"ForceFit.{key} must be finite with |{key}| <= "
+                                 f"{MAX_FIT_CONSTANT:g}, got {value!r}")
+
     def perpendicular(self, psi) -> np.ndarray:
         """F_perp(psi) in N: C_S sin(atan(gamma sin psi)). ``psi`` in rad, no range check."""
         g = self.gamma * np.sin(psi)
@@ -99,6 +120,52 @@ class ForceFit:
     def as_tuple(self) -> tuple[float, float, float, float]:
         return (self.c_s, self.c_f, self.c_l, self.gamma)
 
+    def resistance_problem(self, surface: str) -> str | None:
+        """Why this fit is not resistive on ``surface`` ("side" or "cap"), or None if it is.
+
+        Resistive: F_perp >= 0 and F_par >= 0 at every angle in [0, pi/2], so that the force
+        opposes the motion. Exactly (eq. 20):
+
+        - F_perp = C_S sin(atan(gamma sin psi)) >= 0 everywhere iff C_S >= 0 and gamma >= 0
+          (the convention of eq. 20: beta_0 in [0, pi/2); a negative pair is refused too);
+        - F_par = C_F cos psi + C_L (1 - sin psi) >= 0 everywhere iff C_F >= 0 (near
+          psi = pi/2, F_par ~ C_F (pi/2 - psi)) and C_F + C_L >= 0 (its value at psi = 0; with
+          C_F >= 0 and C_L < 0, F_par / (1 - sin psi) = C_F (1 + sin psi) / cos psi + C_L is
+          smallest at psi = 0).
+
+        The message gives the most negative force on :data:`RESISTANCE_GRID_POINTS` angles plus
+        F_par's stationary point (tan psi = -C_L / C_F). For the cap the law's angle is
+        pi/2 - psi (module docstring); the message gives psi, the angle of the velocity to the
+        rod axis.
+        """
+        for key, label in (("c_s", "C_S"), ("gamma", "gamma")):
+            if getattr(self, key) < 0:
+                return (f"{surface} {label} is negative ({getattr(self, key):g}): eq. 20 needs "
+                        "C_S >= 0 and gamma >= 0, so that F_perp = C_S sin(atan(gamma sin psi)) "
+                        "opposes the motion")
+        if self.c_f >= 0 and self.c_f + self.c_l >= 0:
+            return None
+        arg = np.linspace(0.0, math.pi / 2, RESISTANCE_GRID_POINTS)
+        stationary = math.atan2(-self.c_l, self.c_f)  # F_par' = -C_F sin - C_L cos = 0
+        extra = [a for a in (stationary, stationary + math.pi, stationary - math.pi)
+                 if 0.0 <= a <= math.pi / 2]
+        arg = np.concatenate([arg, extra])
+        values = self.parallel(arg)
+        i = int(np.argmin(values))
+        psi = math.pi / 2 - arg[i] if surface == "cap" else arg[i]
+        if values[i] < 0:
+            where = f"is negative ({values[i]:.3g} N) at psi = {psi:.4g} rad"
+        else:  # below round-off on the grid: C_F < 0 by a hair
+            where = f"turns negative where the law's angle nears pi/2 (C_F = {self.c_f:g} < 0)"
+        return (f"{surface} force F_par {where}: the force must oppose the motion (eq. 20 "
+                f"needs C_F >= 0 and C_F + C_L >= 0; "
+                f"C_S = {self.c_s:g}, C_F = {self.c_f:g}, C_L = {self.c_l:g}, "
+                f"gamma = {self.gamma:g})")
+
+    def is_zero(self) -> bool:
+        """Whether both components vanish at every angle (C_S gamma = 0, C_F = C_L = 0)."""
+        return (self.c_s == 0 or self.gamma == 0) and self.c_f == 0 and self.c_l == 0
+
 
 @dataclasses.dataclass(frozen=True)
 class Rod:
@@ -107,6 +174,13 @@ class Rod:
     width: float
     height: float
     length: float
+
+    def __post_init__(self):
+        for key in ("width", "height", "length"):
+            value = getattr(self, key)
+            if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real)
+                    or not (math.isfinite(value) and value > 0)):
+                raise ValueError(f"rod.{key} must be a finite length > 0 m, got {value!r}")
 
     @property
     def side_area(self) -> float:
@@ -189,15 +263,35 @@ class Medium:
     regions: dict[int, RegionCoefficients] | None = None
 
     def __post_init__(self):
-        if not (0.0 < self.volume_fraction < 1.0):
-            raise ValueError(
-                f"volume_fraction must lie in (0, 1), got {self.volume_fraction!r}")
-        if not (self.reference_depth > 0.0):
-            raise ValueError(f"reference_depth must be > 0 m, got {self.reference_depth!r}")
-        for label, v in (("rod.width", self.rod.width), ("rod.height", self.rod.height),
-                         ("rod.length", self.rod.length)):
-            if not v > 0:
-                raise ValueError(f"{label} must be > 0 m, got {v!r}")
+        if not (isinstance(self.name, str) and self.name.strip()):
+            raise ValueError(f"medium name must be a non-empty string, got {self.name!r}")
+        where = f"medium {self.name!r}"
+        for key, cls in (("side", ForceFit), ("cap", ForceFit), ("rod", Rod)):
+            if not isinstance(getattr(self, key), cls):
+                raise ValueError(f"{where}: {key} must be a {cls.__name__}, got "
+                                 f"{type(getattr(self, key)).__name__}")
+        for key, lo, hi in (("volume_fraction", 0.0, 1.0), ("reference_depth", 0.0, math.inf)):
+            value = getattr(self, key)
+            bad_type = isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real)
+            if bad_type or not (math.isfinite(value) and lo < value < hi):
+                unit = "" if key == "volume_fraction" else " m"
+                allowed = "(0, 1)" if key == "volume_fraction" else "(0, inf)"
+                raise ValueError(f"{where}: {key} must lie in {allowed}{unit}, got {value!r}")
+        if self.grains is not None and not isinstance(self.grains, Grains):
+            raise ValueError(f"{where}: grains must be a Grains or None, got "
+                             f"{type(self.grains).__name__}")
+        if self.regions is not None and not (
+                isinstance(self.regions, dict)
+                and all(isinstance(r, RegionCoefficients) for r in self.regions.values())):
+            raise ValueError(f"{where}: regions must be a dict of RegionCoefficients or None")
+        for surface in ("side", "cap"):
+            problem = getattr(self, surface).resistance_problem(surface)
+            if problem:
+                raise ValueError(f"{where}: {problem}")
+        if self.side.is_zero():
+            raise ValueError(f"{where}: the side force is zero at every psi (C_S sin(beta_0) "
+                             "and C_F cos psi + C_L (1 - sin psi) vanish): a body in it feels "
+                             "no resistance, so there is nothing to swim in")
 
     # --- forces on the reference rod, newtons ---------------------------------------------------
     def side_forces(self, psi) -> tuple[np.ndarray, np.ndarray]:
@@ -382,16 +476,108 @@ def fit_force_law(psi: Sequence[float], f_perp: Sequence[float], f_par: Sequence
     return FitReport(ForceFit(*map(float, sol.x)), float(np.sqrt(np.mean(res**2))), r2)
 
 
+def _table_columns(label: str, table) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The (psi, F_perp, F_par) columns of a rod-drag table; ValueError naming ``label``."""
+    if isinstance(table, dict):
+        raise ValueError(f"{label} must be a (psi, F_perp, F_par) triple of columns, got a dict "
+                         f"with keys {sorted(map(str, table))}")
+    try:
+        columns = [np.asarray(c, dtype=float) for c in table]
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{label} must be a (psi, F_perp, F_par) triple of 1-D sequences of "
+                         f"numbers: {err}") from None
+    shapes = [c.shape for c in columns]
+    if len(columns) != 3 or any(len(sh) != 1 for sh in shapes) or len(set(shapes)) != 1:
+        hint = ""
+        if len(columns) > 3 and all(sh == (3,) for sh in shapes):
+            hint = " (this looks like rows of (psi, F_perp, F_par): pass the columns, e.g. rows.T)"
+        raise ValueError(f"{label} must be a (psi, F_perp, F_par) triple of 1-D sequences of one "
+                         f"length, got {len(columns)} items of shapes {shapes}{hint}")
+    return columns[0], columns[1], columns[2]
+
+
 def medium_from_table(name: str, side_table, cap_table, rod: Rod, volume_fraction: float,
                       reference_depth: float = REFERENCE_DEPTH_M,
                       grains: Grains | None = None) -> tuple[Medium, FitReport, FitReport]:
-    """Build a Medium from measured tables, each a (psi, F_perp, F_par) triple of sequences.
+    """Fit eq. 20 to measured rod-drag tables and build the (validated) Medium.
+
+    Table format: each of ``side_table`` and ``cap_table`` is a triple of columns
+    ``(psi, F_perp, F_par)``, three 1-D sequences of one length (at least 4 points), not a list
+    of rows:
+
+    - ``psi``: angle between the rod's velocity and its axis, rad in [0, pi/2];
+    - ``side_table``: ``F_perp`` the force on the rod's sides normal to the axis, ``F_par`` the
+      force along the axis (both N, positive against the motion);
+    - ``cap_table``: ``F_perp`` the force on the leading end cap normal to the cap face (along
+      the rod axis), ``F_par`` the force in the cap plane (N, positive against the motion);
+
+    measured on ``rod`` with its centre ``reference_depth`` (m) below the free surface, as
+    :func:`sandfish.dem.fit.fit_table` reads them from a rod-drag CSV. A fit whose force would
+    push along the motion somewhere is refused (:class:`Medium`).
 
     Returns the medium and the two fit reports (side, cap).
     """
-    side = fit_force_law(*side_table, surface="side")
-    cap = fit_force_law(*cap_table, surface="cap")
+    side = fit_force_law(*_table_columns("side_table", side_table), surface="side")
+    cap = fit_force_law(*_table_columns("cap_table", cap_table), surface="cap")
     medium = Medium(name=name, side=side.fit, cap=cap.fit, rod=rod,
                     volume_fraction=volume_fraction, reference_depth=reference_depth,
                     grains=grains)
     return medium, side, cap
+
+
+# Keys of a medium as a dict (the JSON of sandfish.dem.fit.save_medium), SI units.
+_MEDIUM_KEYS = ("name", "side", "cap", "rod", "volume_fraction", "reference_depth", "grains")
+_OPTIONAL_KEYS = ("grains", "metadata")
+
+
+def medium_from_dict(data, source: str = "medium") -> Medium:
+    """The Medium described by ``data``: the dict :func:`sandfish.dem.fit.save_medium` writes.
+
+    Keys: ``name`` (str); ``side`` and ``cap``: ``{"c_s", "c_f", "c_l", "gamma"}`` (N, N, N,
+    dimensionless; eq. 20 on ``rod``); ``rod``: ``{"width", "height", "length"}`` (m);
+    ``volume_fraction`` in (0, 1); ``reference_depth`` (m, > 0); optional ``grains`` (a name of
+    :data:`GRAINS`, or null) and ``metadata`` (anything, not read). Values must be JSON numbers.
+    Raises ValueError naming ``source`` (e.g. the file) and the key for an unknown or missing
+    key, a wrong type, or a medium that :class:`Medium` refuses.
+    """
+
+    def table(obj, where: str, keys: tuple[str, ...], optional: tuple[str, ...] = ()) -> dict:
+        if not isinstance(obj, dict):
+            raise ValueError(f"{source}: {where.rstrip('.') or 'the medium'} must be an object "
+                             f"with keys {', '.join(keys)}, got {type(obj).__name__}")
+        allowed = keys + tuple(k for k in optional if k not in keys)
+        unknown = [k for k in obj if k not in allowed]
+        if unknown:
+            raise ValueError(f"{source}: unknown key {where + str(unknown[0])!r} (allowed at "
+                             f"this level: {', '.join(allowed)})")
+        missing = [k for k in keys if k not in obj and k not in optional]
+        if missing:
+            raise ValueError(f"{source}: missing key {where + missing[0]!r}")
+        return obj
+
+    def number(obj: dict, key: str, where: str) -> float:
+        value = obj[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{source}: {where}{key} must be a number, got {value!r}")
+        return float(value)
+
+    top = table(data, "", _MEDIUM_KEYS, _OPTIONAL_KEYS)
+    fits = {}
+    for surface in ("side", "cap"):
+        t = table(top[surface], f"{surface}.", _FIT_KEYS)
+        fits[surface] = {k: number(t, k, f"{surface}.") for k in _FIT_KEYS}
+    rod = table(top["rod"], "rod.", ("width", "height", "length"))
+    grains = top.get("grains")
+    if grains is not None and not (isinstance(grains, str) and grains in GRAINS):
+        raise ValueError(f"{source}: grains must be one of {', '.join(GRAINS)} or null, "
+                         f"got {grains!r}")
+    try:
+        return Medium(name=top["name"], side=ForceFit(**fits["side"]), cap=ForceFit(**fits["cap"]),
+                      rod=Rod(**{k: number(rod, k, "rod.") for k in ("width", "height", "length")}),
+                      volume_fraction=number(top, "volume_fraction", ""),
+                      reference_depth=number(top, "reference_depth", ""),
+                      grains=None if grains is None else GRAINS[grains])
+    except ValueError as err:
+        if str(err).startswith(f"{source}:"):
+            raise
+        raise ValueError(f"{source}: {err}") from None

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import os
 from pathlib import Path
 
@@ -90,7 +89,9 @@ def comparison_lines(outcome: FitOutcome) -> list[str]:
 
 
 def save_medium(path: str | os.PathLike, medium: media.Medium, **extra) -> Path:
-    """Write ``medium`` as JSON (SI units; fits in N on ``medium.rod``), atomically."""
+    """Write ``medium`` as JSON (SI units; fits in N on ``medium.rod``), atomically.
+
+    ``extra`` keys go under ``"metadata"`` (kept, not read back by :func:`load_medium`)."""
     data = {
         "name": medium.name,
         "side": dataclasses.asdict(medium.side),
@@ -99,24 +100,16 @@ def save_medium(path: str | os.PathLike, medium: media.Medium, **extra) -> Path:
         "volume_fraction": medium.volume_fraction,
         "reference_depth": medium.reference_depth,
         "grains": medium.grains.name if medium.grains else None,
-        **extra,
+        **({"metadata": extra} if extra else {}),
     }
     return write_json_atomic(path, data)
 
 
 def load_medium(path: str | os.PathLike) -> media.Medium:
-    """Read a medium written by :func:`save_medium`."""
-    data = json.loads(Path(path).read_text())
+    """Read a medium written by :func:`save_medium`; every key is checked
+    (:func:`sandfish.media.medium_from_dict`: an unknown key is an error naming it and the file)."""
     try:
-        fits = {k: media.ForceFit(**{c: float(data[k][c]) for c in _FIT_KEYS})
-                for k in ("side", "cap")}
-        rod = media.Rod(**{k: float(v) for k, v in data["rod"].items()})
-        grains = media.GRAINS.get(data.get("grains")) if data.get("grains") else None
-        values = [*fits["side"].as_tuple(), *fits["cap"].as_tuple()]
-        if not all(math.isfinite(v) for v in values):
-            raise ValueError(f"{path}: fit constants must be finite, got {values}")
-        return media.Medium(name=str(data["name"]), side=fits["side"], cap=fits["cap"], rod=rod,
-                            volume_fraction=float(data["volume_fraction"]),
-                            reference_depth=float(data["reference_depth"]), grains=grains)
-    except (KeyError, TypeError) as err:
-        raise ValueError(f"{path}: not a medium file ({err!r})") from None
+        data = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{path}: not a readable medium JSON file ({err})") from None
+    return media.medium_from_dict(data, source=str(path))
