@@ -9,7 +9,7 @@ the native path on the gait at the default dt). Quick by default (well under a m
 
 from __future__ import annotations
 
-import json
+from sandfish.cli.strict_json import dumps
 
 
 def register(subparsers) -> None:
@@ -27,7 +27,7 @@ def _bench(args) -> int:
     native.library()  # a clear error (NativeUnavailable) where it cannot be built
     out = summary(quick=not args.full)
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(dumps(out, "bench", indent=2))
         return 0
     for key, value in out.items():
         print(f"{key:28s} {value:.4g}")

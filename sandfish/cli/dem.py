@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
-import json
+import math
 import time
 
+from sandfish.cli.strict_json import dumps
 from sandfish.dem.presets import preset_names
 
 
@@ -78,7 +79,7 @@ def _collide(args) -> int:
 
     res = collide(args.preset, speed=args.speed, diameter=args.diameter, dt=args.dt)
     if args.json:
-        print(json.dumps(res.as_dict(), sort_keys=True))
+        print(dumps(res.as_dict(), "dem collide", sort_keys=True))
     else:
         print(f"{res.preset}: d = {res.diameter * 1e3:.2f} mm, v = {res.speed} m/s, "
               f"e = {res.restitution:.4f}, contact {res.contact_time_s * 1e3:.3f} ms, "
@@ -112,10 +113,15 @@ def _fit(args) -> int:
         save_medium(args.out, outcome.medium)
     if args.json:
         m = outcome.medium
-        print(json.dumps({"side": dataclasses.asdict(m.side), "cap": dataclasses.asdict(m.cap),
-                          "side_r2": outcome.side.r_squared, "cap_r2": outcome.cap.r_squared,
-                          "volume_fraction": m.volume_fraction,
-                          "reference_depth": m.reference_depth}, sort_keys=True))
+        out = {"side": dataclasses.asdict(m.side), "cap": dataclasses.asdict(m.cap),
+               "volume_fraction": m.volume_fraction, "reference_depth": m.reference_depth}
+        for surface, report in (("side", outcome.side), ("cap", outcome.cap)):
+            r2 = report.r_squared  # NaN where the table's forces do not vary (fit_force_law)
+            out[f"{surface}_r2"] = r2 if math.isfinite(r2) else None
+            if not math.isfinite(r2):
+                out[f"{surface}_r2_reason"] = ("the table's forces are all equal, so R^2 "
+                                               "(1 - residual / variance) is undefined")
+        print(dumps(out, "dem fit", sort_keys=True))
     else:
         print("\n".join(comparison_lines(outcome)))
     return 0

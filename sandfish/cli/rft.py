@@ -10,6 +10,7 @@ import numpy as np
 
 from sandfish import rft
 from sandfish.cli.paths import check_input_file, check_output_file
+from sandfish.cli.strict_json import dumps
 from sandfish.io import write_text_atomic
 from sandfish.media import medium_names
 
@@ -69,7 +70,7 @@ def _eta(args) -> int:
     res = rft.solve(args.a_over_lambda, resolve_medium(args), head_drag=args.head_drag,
                     thrust_scale=args.thrust_scale)
     if args.json:
-        print(json.dumps(res.as_dict(), sort_keys=True))
+        print(dumps(res.as_dict(), "rft eta", sort_keys=True))
     else:
         print(f"{res.medium}: A/lambda = {res.a_over_lambda:g}, head drag {res.head_drag:g}, "
               f"thrust scale {res.thrust_scale:g}: eta = {res.eta:.4f}, "
@@ -82,9 +83,13 @@ def _optimum(args) -> int:
     a_opt, spc = rft.optimal_a_over_lambda(medium, head_drag=args.head_drag,
                                            thrust_scale=args.thrust_scale)
     name = medium if isinstance(medium, str) else medium.name
+    if not spc > 0:  # eq. 3.5 has no forward solution anywhere: no optimum to report
+        raise ValueError(f"medium {name!r}: no forward motion at any A/lambda in [0.02, 0.6] "
+                         f"(head drag {args.head_drag:g}, thrust scale {args.thrust_scale:g}), "
+                         "so there is no optimal A/lambda")
     out = {"medium": name, "head_drag": args.head_drag,
            "thrust_scale": args.thrust_scale, "a_over_lambda": a_opt, "speed_per_cycle": spc}
-    print(json.dumps(out, sort_keys=True) if args.json else
+    print(dumps(out, "rft optimum", sort_keys=True) if args.json else
           f"{name}: max speed {spc:.4f} bl/cycle at A/lambda = {a_opt:.4f}")
     return 0
 
