@@ -175,6 +175,23 @@ for attr, v in (("last_forces", "np.zeros(1)"), ("data", "drb"), ("model", "rb")
     _case(f"stepper.{attr}=reassigned", f"s = S(); s.{attr} = {v}; s.run_controls(ok_rows)",
           expected="AttributeError")
 
+# --- MJCF with the plugin (sandfish/native/scene.py): MuJoCo's compiler runs the plugin's C
+# attribute checks (plugins/granular/granular.c); any Python exception, never a signal ("*")
+BARE_XML = "'<mujoco><worldbody><body><joint/><geom size=\\'.1\\'/></body></worldbody></mujoco>'"
+ATTRS = "native.plugin_attributes('glass-3mm-lp', 0.05)"
+for label, code in (
+        ("no_segments", f"mujoco.MjModel.from_xml_string(native.add_plugin({BARE_XML}, {{}}))"),
+        ("attribute_not_a_number", f"a = {ATTRS}; a['side_cs'] = 'abc'; "
+         "mujoco.MjModel.from_xml_string(native.add_plugin(models.model_xml('robot'), a))"),
+        ("negative_v_eps", f"a = {ATTRS}; a['v_eps'] = '-1'; "
+         "mujoco.MjModel.from_xml_string(native.add_plugin(models.model_xml('robot'), a))"),
+        ("not_xml", "native.add_plugin('not xml', {})"),
+        ("twice", f"native.add_plugin(native.granular_xml('robot', 'plastic-6mm'), {ATTRS})"),
+        ("z_surface_nan", "native.plugin_attributes('glass-3mm-lp', float('nan'))"),
+        ("head_drag_11", "native.granular_model('robot', 'plastic-6mm', head_drag=11.0)"),
+        ("unknown_medium", "native.granular_model('robot', 'sand')")):
+    _case(f"scene/{label}", code, expected="*")
+
 CASE_TIMEOUT_S = 30
 DRIVER = SETUP + f"CASE_TIMEOUT_S = {CASE_TIMEOUT_S}\n" + textwrap.dedent("""
 cases = json.loads(sys.stdin.read())
@@ -235,7 +252,8 @@ def test_valid_calls_run(name, results):
 def test_bad_argument_raises_not_crashes(name, results):
     r = results[name]
     assert r["returncode"] >= 0, f"{name}: killed by signal {-r['returncode']}"
-    assert r["returncode"] == 1 and r["exception"] == MUTATIONS[name][1], r
+    expected = MUTATIONS[name][1]
+    assert r["returncode"] == 1 and r["exception"] and expected in ("*", r["exception"]), r
 
 
 def test_value_errors_name_the_argument(results):
@@ -243,7 +261,8 @@ def test_value_errors_name_the_argument(results):
     words = ("model", "data", "dt", "solver", "threads", "ctrl", "n_steps", "duration",
              "control", "on_step", "stiffness")
     vague = {k: r["message"] for k, r in results.items()
-             if r["exception"] == "ValueError" and not any(w in r["message"] for w in words)}
+             if r["exception"] == "ValueError" and not k.startswith("scene/")
+             and not any(w in r["message"] for w in words)}
     assert not vague
 
 

@@ -76,7 +76,7 @@ def rollout_batch(models: mujoco.MjModel | Sequence[mujoco.MjModel],
     for i, m in enumerate(ms):
         check_model(f"models[{i}]", m)
     for i, (m, d) in enumerate(zip(ms, datas, strict=True)):
-        check_pair(m, d, "models[0]" if isinstance(models, mujoco.MjModel) else f"models[{i}]",
+        check_pair(m, d, "models" if isinstance(models, mujoco.MjModel) else f"models[{i}]",
                    f"datas[{i}]")
     if len({d._address for d in datas}) != b:
         raise ValueError("each rollout needs its own MjData (datas holds one twice)")
