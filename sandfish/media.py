@@ -242,6 +242,12 @@ class RegionCoefficients:
 class Medium:
     """A granular medium as the resistive force theory sees it.
 
+    Construction validates it (ValueError naming the medium, the surface and what fails): every
+    force resistive (:meth:`ForceFit.resistance_problem`, sides and cap), the side's normal force
+    F_perp not zero everywhere (C_S > 0 and gamma > 0), constants finite, rod sizes and
+    ``reference_depth`` finite and > 0, ``volume_fraction`` in (0, 1). A cap force that is zero
+    everywhere is allowed (no end-cap drag).
+
     Attributes:
       name: preset or user name.
       side: eq. 20 fit of the forces on the rod's length (sides), N on ``rod``.
@@ -292,6 +298,12 @@ class Medium:
             raise ValueError(f"{where}: the side force is zero at every psi (C_S sin(beta_0) "
                              "and C_F cos psi + C_L (1 - sin psi) vanish): a body in it feels "
                              "no resistance, so there is nothing to swim in")
+        # F_perp rises with psi (C_S, gamma >= 0): its largest value is at psi = pi/2
+        if not float(self.side.perpendicular(math.pi / 2)) > 0:
+            raise ValueError(f"{where}: the side force F_perp is zero at every psi (C_S = "
+                             f"{self.side.c_s:g}, gamma = {self.side.gamma:g}): without lateral "
+                             "resistance a wave cannot push the body forward (eq. 3.5's thrust "
+                             "is P_perp) and the zero-net-force swimmer has no unique velocity")
 
     # --- forces on the reference rod, newtons ---------------------------------------------------
     def side_forces(self, psi) -> tuple[np.ndarray, np.ndarray]:

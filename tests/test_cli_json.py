@@ -8,7 +8,6 @@ The slow computations (DEM collision, bench timings) are replaced by results car
 
 from __future__ import annotations
 
-import dataclasses
 import importlib
 import json
 import math
@@ -66,18 +65,15 @@ def test_rft_json_is_strict(capsys, argv):
     assert all(math.isfinite(v) for v in out.values() if isinstance(v, float))
 
 
-def test_rft_optimum_without_forward_motion_is_an_error(tmp_path, capsys):
-    from sandfish.dem import save_medium
-
-    # no perpendicular side force (gamma = 0): eq. 3.5 has no forward solution at any A/lambda
-    med = MEDIA["glass-3mm-lp"]
-    still = med.with_fits(side=dataclasses.replace(med.side, gamma=0.0), name="no-thrust")
-    path = save_medium(tmp_path / "m.json", still)
-    assert cli_main(["rft", "optimum", "--json", "--medium-file", str(path)]) == 2
+def test_rft_optimum_without_forward_motion_is_an_error(capsys):
+    # a head drag of 10 flat heads against 1/1000 of the body's thrust: eq. 3.5 has no forward
+    # solution at any A/lambda, so speed per cycle is 0 everywhere and no optimum exists
+    weak = ["--thrust-scale", "1e-3", "--head-drag", "10"]
+    assert cli_main(["rft", "optimum", "--json", *weak]) == 2
     out = capsys.readouterr()
     assert out.out == "" and len(out.err.strip().splitlines()) == 1
     assert "no forward motion" in out.err
-    assert cli_main(["rft", "eta", "--json", "--medium-file", str(path)]) == 0  # eta = 0: a fact
+    assert cli_main(["rft", "eta", "--json", *weak]) == 0  # eta = 0 at one A/lambda: a fact
     assert strict_loads(capsys.readouterr().out)["eta"] == 0.0
 
 

@@ -59,8 +59,8 @@ def test_drawn_constants_give_a_resistive_medium_or_a_value_error(side, cap, ext
         msg = str(err)
         assert "medium 'drawn'" in msg
         # refused for a reason that holds: a non-resistive surface (named) or a zero side
-        if "zero at every psi" in msg:
-            assert side.is_zero()
+        if "zero at every psi" in msg:  # no force at all, or no lateral (F_perp) resistance
+            assert side.perpendicular(math.pi / 2) == 0  # its largest value (C_S, gamma >= 0)
         else:
             surface = "side" if msg.startswith("medium 'drawn': side") else "cap"
             fit = side if surface == "side" else cap
@@ -74,7 +74,7 @@ def test_drawn_constants_give_a_resistive_medium_or_a_value_error(side, cap, ext
     tol = 1e-12 * sum(abs(c) for f in (side, cap) for c in (f.c_s, f.c_f, f.c_l))
     assert np.all(f_perp >= -tol) and np.all(f_par >= -tol)
     assert np.all(c_n >= -tol) and np.all(c_s >= -tol)
-    assert np.max(np.abs(np.concatenate([f_perp, f_par]))) > 0  # not a zero medium
+    assert np.max(f_perp) > 0  # lateral resistance: something to swim against
 
 
 @settings(max_examples=200, deadline=None)
@@ -82,10 +82,10 @@ def test_drawn_constants_give_a_resistive_medium_or_a_value_error(side, cap, ext
        c_l_fraction=st.floats(-1.0, 100.0))
 def test_every_resistive_law_is_accepted(c_s, gamma, c_f, c_l_fraction):
     # eq. 20 is resistive for C_S, gamma, C_F >= 0 and C_L >= -C_F (F_par(0) = C_F + C_L >= 0):
-    # no such law may be refused (unless its side force is zero everywhere)
+    # no such law may be refused, unless its side F_perp is zero everywhere (C_S gamma = 0)
     fit = ForceFit(c_s, c_f, max(c_l_fraction * c_f, -c_f), gamma)
     assert _resistive(fit, CHECK_PSI)
-    if fit.is_zero():
+    if fit.perpendicular(math.pi / 2) == 0:  # C_S gamma = 0 (or below the smallest double)
         with pytest.raises(ValueError, match="zero at every psi"):
             _medium(fit, fit)
     else:
@@ -136,8 +136,9 @@ def test_zero_medium_is_an_error():
     zero = ForceFit(0.0, 0.0, 0.0, 0.0)
     with pytest.raises(ValueError, match="zero at every psi"):
         _medium(zero, zero)
-    with pytest.raises(ValueError, match="zero at every psi"):
-        _medium(ForceFit(5.0, 0.0, 0.0, 0.0), MEDIA["glass-3mm-lp"].cap)  # gamma 0: no F_perp
+    with pytest.raises(ValueError, match="side force F_perp is zero at every psi"):
+        _medium(ForceFit(5.0, 1.0, 0.0, 0.0), MEDIA["glass-3mm-lp"].cap)  # gamma 0: no F_perp
+    _medium(MEDIA["glass-3mm-lp"].side, zero)  # no end-cap drag is allowed (head_drag = 0)
 
 
 @pytest.mark.parametrize("field,value", [
