@@ -380,6 +380,13 @@ def _numbering_gap(xml: str) -> str:
     (_numbering_gap, r"'segment_\d' exists but 'segment_3' does not"),
     (lambda xml: re.sub(r'key="v_eps" value="[^"]*"', 'key="v_eps" value="1e-200"', xml),
      r"attribute 'v_eps' must be >= 1e-06 m/s"),
+    # a force along the motion, or no sideways resistance (sandfish.media refuses both)
+    (lambda xml: re.sub(r'key="side_cf" value="[^"]*"', 'key="side_cf" value="-23"', xml),
+     r"side force F_par must oppose the motion"),
+    (lambda xml: re.sub(r'key="cap_cl" value="[^"]*"', 'key="cap_cl" value="-50"', xml),
+     r"cap force F_par must oppose the motion"),
+    (lambda xml: re.sub(r'key="side_gamma" value="[^"]*"', 'key="side_gamma" value="0"', xml),
+     r"the sides must resist sideways motion"),
 ])
 def test_plugin_refuses_at_compile_what_would_silently_change_the_force(mutate, message):
     # Two instances would double the force; a gap in segment_i would leave every later segment

@@ -70,6 +70,25 @@ static double attribute(const mjModel* m, int instance, int i) {
   return v;
 }
 
+// Every eq. 20 force must oppose the motion over psi in [0, pi/2] (sandfish.media's check):
+// F_par >= 0 everywhere iff C_F >= 0 (near pi/2) and C_F + C_L >= 0 (at psi = 0); the sides
+// must resist sideways motion (C_S > 0, gamma > 0), or a wave has no thrust.
+static void check_resistive(const double* a) {
+  const char* surface[2] = {"side", "cap"};
+  for (int s = 0; s < 2; s++) {
+    const double* f = a + (s == 0 ? A_SIDE_CS : A_CAP_CS);  // cs, cf, cl, gamma
+    if (f[1] < 0 || f[1] + f[2] < 0) {
+      mju_error("%s: %s force F_par must oppose the motion: need %s_cf >= 0 and %s_cf + %s_cl "
+                ">= 0, got %s_cf = %g, %s_cl = %g", SF_PLUGIN_NAME, surface[s], surface[s],
+                surface[s], surface[s], surface[s], f[1], surface[s], f[2]);
+    }
+  }
+  if (!(a[A_SIDE_CS] > 0 && a[A_SIDE_GAMMA] > 0)) {
+    mju_error("%s: the sides must resist sideways motion: need side_cs > 0 and side_gamma > 0, "
+              "got %g and %g", SF_PLUGIN_NAME, a[A_SIDE_CS], a[A_SIDE_GAMMA]);
+  }
+}
+
 static void* xcalloc(size_t n, size_t size) {
   void* p = calloc(n ? n : 1, size);
   if (!p) mju_error("%s: out of memory", SF_PLUGIN_NAME);
@@ -123,6 +142,7 @@ static sfGranular* sf_create(const mjModel* m, int instance) {
   double a[A_COUNT];
   check_one_instance(m, instance);
   for (int i = 0; i < A_COUNT; i++) a[i] = attribute(m, instance, i);
+  check_resistive(a);
   int n = count_segments(m);
   char name[32];
   sfGranular* g = xcalloc(1, sizeof(sfGranular));

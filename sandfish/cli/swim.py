@@ -6,9 +6,9 @@ as :func:`sandfish.simulate`): an option left out takes the body's default.
 
 from __future__ import annotations
 
-import json
 import sys
 
+from sandfish.cli import strict_json
 from sandfish.cli.paths import check_output_file
 from sandfish.media import medium_names
 from sandfish.scenario import FIELDS, STEPPERS
@@ -79,7 +79,7 @@ def _swim(args) -> int:
     else:
         res = swim.simulate(scenario)
     if args.json:
-        print(json.dumps(res.as_dict(), sort_keys=True, allow_nan=False))
+        print(strict_json.dumps(res.as_dict(), "swim", sort_keys=True))
     else:
         m = res.metrics()
         print(f"{res.parameters['body']} in {res.parameters['medium']}: eta = {m['eta']:.4f}, "

@@ -67,7 +67,10 @@ def add_plugin(xml: str, attributes: dict[str, str], timestep: float | None = No
     ``timestep`` (s), if given, replaces ``<option timestep>``. Raises ValueError if ``xml``
     already has a sandfish.granular plugin.
     """
-    root = ET.fromstring(xml)
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError as err:
+        raise ValueError(f"xml must be MJCF text: {err}") from None
     for p in root.iter("plugin"):
         if p.get("plugin") == PLUGIN_NAME:
             raise ValueError(f"the MJCF already carries a {PLUGIN_NAME} plugin")
