@@ -226,6 +226,7 @@ class ImplicitStepper(_Runner):
         self.servos = Servos(model)
         self._mass = np.zeros((model.nv, model.nv))
         self.last_forces = np.zeros(model.nv)
+        self._no_load = np.zeros(model.nv)
         self.steps = 0
 
     def refresh(self) -> None:
@@ -237,16 +238,17 @@ class ImplicitStepper(_Runner):
         m, d, dt = self.model, self.data, self.dt
         self._set_ctrl(ctrl)
         mujoco.mj_forward(m, d)
-        if d.nefc:
-            raise SimulationError(
-                f"{d.nefc} constraint rows active at t = {d.time:.6g} s: the implicit step has "
-                "no contacts or limits (disable contact, drop joint limits)")
         q_granular, k_granular = self.granular.generalized(d)
         kp, kv = self.servos.gains(d)
         mujoco.mj_fullM(m, d, self._mass)
         self.steps += 1
+        constrained = d.nefc > 0
+        if constrained:
+            force, load = self._constrained_force(q_granular), self._no_load
+        else:  # the unconstrained step, arithmetic unchanged
+            force, load = d.qfrc_smooth, q_granular
         try:
-            finite = _implicit_update(self._mass, k_granular, kp, kv, d.qfrc_smooth, q_granular,
+            finite = _implicit_update(self._mass, k_granular, kp, kv, force, load,
                                       d.qvel, d.qacc, dt)
         except np.linalg.LinAlgError as err:
             raise SimulationError(f"implicit solve failed at t = {d.time:.6g} s: {err}") from err
@@ -257,6 +259,27 @@ class ImplicitStepper(_Runner):
         mujoco.mj_integratePos(m, d.qpos, d.qvel, dt)
         d.time += dt
         self.last_forces[:] = q_granular
+        if constrained:  # the next constraint solve starts here, as after MuJoCo's mj_step
+            d.qacc_warmstart[:] = d.qacc
+
+    def _constrained_force(self, q_granular: np.ndarray) -> np.ndarray:
+        """qfrc_smooth + Q + qfrc_constraint (nv,), N or N m, with the constraint force from
+        MuJoCo's solver on the current state and the granular load Q in its smooth force.
+
+        Q is added to ``qfrc_applied`` for MuJoCo's acceleration and constraint stages and then
+        taken out again, so the constraint force balances the granular load too (a body pushed
+        into a post by its own thrust). Leaves ``qfrc_smooth`` with Q and ``qfrc_constraint``,
+        ``efc_force`` of that solve in ``data``.
+        """
+        m, d = self.model, self.data
+        applied = d.qfrc_applied.copy()
+        d.qfrc_applied[:] += q_granular
+        try:
+            mujoco.mj_fwdAcceleration(m, d)
+            mujoco.mj_fwdConstraint(m, d)
+        finally:
+            d.qfrc_applied[:] = applied
+        return d.qfrc_smooth + d.qfrc_constraint
 
 
 @contextlib.contextmanager

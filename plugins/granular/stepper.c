@@ -3,8 +3,11 @@
 // Per step of dt (s): ctrl row -> the forward pass (the plugin adds the granular Q to
 // qfrc_passive and fills its per-body 6x6 blocks sum P_f^T D P_c) -> servo Kp, Kv from the
 // position actuators' bias parameters (zero for a servo at its force limit) plus joint
-// stiffness and dof damping -> solve (M + dt (K + Kv) + dt^2 Kp) dv = dt qfrc_smooth
-// - dt^2 Kp v -> v += dv, qacc = dv / dt, mj_integratePos, time += dt.
+// stiffness and dof damping -> solve (M + dt (K + Kv) + dt^2 Kp) dv = dt (qfrc_smooth
+// + qfrc_constraint) - dt^2 Kp v -> v += dv, qacc = dv / dt, mj_integratePos, time += dt.
+// qfrc_constraint (zero without active rows) is MuJoCo's solve in M on the step's start state,
+// with Q in qfrc_smooth: first order, as MuJoCo's own implicit integrators take it; the solve
+// does not see the granular D (plugins/granular/README.md, "Constraints").
 //
 // Two solvers of the same system. SF_SOLVE_TREE (default): M and K share the form
 // A_ab = c_a^T X_deeper(a,b) c_b over the kinematic tree (X = body inertia + dt D-blocks), so
@@ -19,6 +22,8 @@
 
 #include "granular.h"
 
+// Status codes (sandfish/native/stepper.py names them); 1 (active constraint rows) is no longer
+// returned: the step takes constraint forces from MuJoCo's solver.
 enum { SF_OK = 0, SF_CONSTRAINT = 1, SF_NONFINITE = 2, SF_SINGULAR = 3, SF_NOPLUGIN = 4,
        SF_NOMEM = 5 };
 enum { SF_SOLVE_TREE = 0, SF_SOLVE_DENSE = 1 };
@@ -76,10 +81,12 @@ static void servo_gains(const mjModel* m, const mjData* d, double* kp, double* k
 }
 
 // What the step needs of mj_forward: positions, M if need_m (no factorisation), velocities
-// (the plugin runs in mj_passive), actuation, the constraint rows (none may be active) and
-// qfrc_smooth.
-// Sensors, energy and camera/light poses are left to the next mj_forward. With xfrc_applied in
-// use, mj_fwdAcceleration projects it (and needs the factorised M).
+// (the plugin runs in mj_passive), actuation, the constraint rows and qfrc_smooth (with the
+// granular Q, which the plugin put in qfrc_passive).
+// With constraint rows active, also MuJoCo's constraint solve on that qfrc_smooth (M made and
+// factorised, islands, projection, as mj_fwdPosition orders them): qfrc_constraint balances the
+// granular load too. Sensors, energy and camera/light poses are left to the next mj_forward.
+// With xfrc_applied in use, mj_fwdAcceleration projects it (and needs the factorised M).
 static void forward(const mjModel* m, mjData* d, int need_m) {
   mj_kinematics(m, d);
   mj_comPos(m, d);
@@ -88,10 +95,22 @@ static void forward(const mjModel* m, mjData* d, int need_m) {
   mj_transmission(m, d);
   mj_collision(m, d);
   mj_makeConstraint(m, d);
+  int constrained = d->nefc > 0;
+  if (constrained) {
+    if (!need_m) mj_makeM(m, d);
+    mj_factorM(m, d);
+    mj_island(m, d);
+    mj_projectConstraint(m, d);
+  }
   mj_fwdVelocity(m, d);
   mj_fwdActuation(m, d);
   int xfrc = 0;
   for (int i = 0; i < 6 * m->nbody && !xfrc; i++) xfrc = d->xfrc_applied[i] != 0.0;
+  if (constrained) {
+    mj_fwdAcceleration(m, d);
+    mj_fwdConstraint(m, d);
+    return;
+  }
   if (xfrc) {
     if (!need_m) mj_makeM(m, d);
     mj_factorM(m, d);
@@ -194,12 +213,15 @@ SF_API int sandfish_implicit_run(const mjModel* m, mjData* d, int nstep, double 
     g->want_k = 1;
     forward(m, d, dense);
     g->want_k = 0;
-    if (d->nefc) { status = SF_CONSTRAINT; *failed_step = step; break; }
+    int constrained = d->nefc > 0;
     servo_gains(m, d, kp, kv);
     int finite = 1;
     for (int i = 0; i < nv; i++) {
       diag[i] = dt * kv[i] + dt * dt * kp[i];
-      rhs[i] = dt * d->qfrc_smooth[i] - dt * dt * kp[i] * d->qvel[i];
+      if (constrained)
+        rhs[i] = dt * (d->qfrc_smooth[i] + d->qfrc_constraint[i]) - dt * dt * kp[i] * d->qvel[i];
+      else
+        rhs[i] = dt * d->qfrc_smooth[i] - dt * dt * kp[i] * d->qvel[i];
       finite = finite && isfinite(rhs[i]);
     }
     if (!finite) { status = SF_NONFINITE; *failed_step = step; break; }
@@ -226,6 +248,8 @@ SF_API int sandfish_implicit_run(const mjModel* m, mjData* d, int nstep, double 
     if (!finite) { status = SF_NONFINITE; *failed_step = step; break; }
     mj_integratePos(m, d->qpos, d->qvel, dt);
     d->time += dt;
+    // the next constraint solve starts here, as after MuJoCo's mj_step
+    if (constrained) memcpy(d->qacc_warmstart, d->qacc, nv * sizeof(double));
     if (last_q) memcpy(last_q, g->qfrc, nv * sizeof(double));
   }
   free(work);
