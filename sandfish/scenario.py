@@ -28,7 +28,7 @@ from sandfish.media import Medium, get_medium, medium_names
 from sandfish.stepper import DEFAULT_DT
 from sandfish.validation import Param
 
-__all__ = ["Scenario", "JointWave", "FIELDS", "BODIES", "STEPPERS", "BODY_DEFAULTS",
+__all__ = ["Scenario", "JointWave", "FIELDS", "BODIES", "STEPPERS", "JOINT_LIMITS", "BODY_DEFAULTS",
            "MAX_STEPS", "MAX_SAMPLES", "body_defaults", "gait_limits_exceeded", "mean_axis_angle",
            "place_on_wave", "resolve_stepper"]
 
@@ -37,6 +37,11 @@ BODIES = ("sandfish", "robot")
 # Python one), "native" (required), "python" (the Python reference), "mj_step" (MuJoCo's own
 # loop with the plugin's force explicit: what an exported scene does in MuJoCo's viewer).
 STEPPERS = ("auto", "native", "python", "mj_step")
+# What a gait beyond the joint range meets: "constrain" (default: the servos' ctrlrange clamps the
+# target at the range and the hinge limit, a MuJoCo constraint row, stops the joint there; the
+# result lists the excess in parameters["limits_exceeded"]) or "refuse" (a ValueError at
+# construction, before any step).
+JOINT_LIMITS = ("constrain", "refuse")
 
 # What a body runs at when a field is left at None. Ref: section 3 (the animal's A/lambda 0.22 at
 # 2 Hz in 3 mm glass, figures 1d, 6a), section 4.2 and figure 7 caption (the 7-segment robot at
@@ -87,6 +92,9 @@ FIELDS: dict[str, Param] = {
     "stepper": Param("str", "auto", choices=STEPPERS,
                      doc="auto, native, python (implicit step) or mj_step (MuJoCo's loop)"),
     "samples_per_cycle": Param("int", 24, 8, 1000, doc="midline and pose samples per cycle"),
+    "joint_limits": Param("str", "constrain", choices=JOINT_LIMITS,
+                          doc="constrain (the hinge-limit constraint holds a gait beyond the "
+                              "range) or refuse (a gait beyond the range is a ValueError)"),
 }
 
 
@@ -231,6 +239,8 @@ class Scenario:
       head_stress_factor: factor on the leading-face force (section 7). head_drag: the cap-law
         factor of leading faces before that factor (1 flat head, 0.3 tapered: section 4.1).
       stepper: see :data:`STEPPERS`. samples_per_cycle: pose and midline samples per cycle.
+      joint_limits: see :data:`JOINT_LIMITS` ("constrain" runs a gait beyond the joint range
+        against the hinge limits, "refuse" raises ValueError for it).
     """
 
     body: str = "sandfish"
@@ -251,6 +261,7 @@ class Scenario:
     head_drag: float | None = None
     stepper: str = "auto"
     samples_per_cycle: int = 24
+    joint_limits: str = "constrain"
 
     def __post_init__(self):
         values = {}
@@ -346,26 +357,32 @@ class Scenario:
 
     @property
     def limits_exceeded(self) -> tuple[str, ...]:
-        """What the gait asks beyond the body's joints (:func:`gait_limits_exceeded`): a joint
-        range is refused at construction, so only a rated speed can be listed. The paper's own
-        runs exceed the robot's rated speed (figure 5b at 2 Hz: 12 rad/s for 7.48 rad/s); the
-        run goes on and its result records this in ``parameters["limits_exceeded"]``."""
+        """What the gait asks beyond the body's joints (:func:`gait_limits_exceeded`): the joint
+        range (held by the hinge limits, unless ``joint_limits="refuse"`` refused the gait at
+        construction) and the rated speed. The paper's own runs exceed the robot's rated speed
+        (figure 5b at 2 Hz: 12 rad/s for 7.48 rad/s) and, beyond xi ~ 1.3, its joint range
+        (section 6); the run goes on and its result records this in
+        ``parameters["limits_exceeded"]``."""
         return self.wave.limits_exceeded(self.spec.servo)
 
     def _check_joint_range(self) -> None:
-        # The implicit step has no joint-limit constraints: refuse a gait the joints cannot
-        # follow (e.g. the paper's robot beyond xi ~ 1.3, section 6) instead of failing mid-run.
+        # Opt-in: refuse a gait the joints cannot follow (e.g. the paper's robot beyond xi ~ 1.3,
+        # section 6) instead of running it against the hinge limits.
+        if self.joint_limits != "refuse":
+            return
         for what in self.wave.limits_exceeded(self.spec.servo):
             if what.startswith("joint range"):
                 raise ValueError(
                     f"a_over_lambda = {self.a_over_lambda:g}, xi = {self.xi:g} at n_segments = "
-                    f"{self.n_segments} is beyond the {self.body}'s joint range ({what})")
+                    f"{self.n_segments} is beyond the {self.body}'s joint range ({what}); "
+                    "joint_limits='constrain' runs it against the hinge limits")
 
 
 def place_on_wave(model, data, wave: JointWave, segment_lengths, t: float = 0.0) -> None:
     """Put a model of the project's contract on the wave's shape and rates at time ``t``.
 
-    Hinges ``joint_i`` get the commanded angles and rates; the root yaw (``root_yaw`` of a
+    Hinges ``joint_i`` get the commanded angles (clipped to a limited hinge's range) and rates;
+    the root yaw (``root_yaw`` of a
     planar root, the quaternion of a free one) turns the body so that its mean axis
     (:func:`mean_axis_angle`) lies along world +x: the head of a single-period wave is 54 deg
     off the mean axis at A/lambda = 0.22, and a head-along-x start swims off at that angle.
@@ -378,7 +395,11 @@ def place_on_wave(model, data, wave: JointWave, segment_lengths, t: float = 0.0)
     qd0 = wave.rates(t)
     for i in range(n - 1):
         joint = model.joint(f"joint_{i}")
-        data.qpos[model.jnt_qposadr[joint.id]] = q0[i]
+        angle = float(q0[i])
+        if model.jnt_limited[joint.id]:  # a gait beyond the range starts at the hinge limit
+            low, high = model.jnt_range[joint.id]
+            angle = min(max(angle, float(low)), float(high))
+        data.qpos[model.jnt_qposadr[joint.id]] = angle
         data.qvel[model.jnt_dofadr[joint.id]] = qd0[i]
     yaw = -float(mean_axis_angle(np.zeros(()), q0, np.asarray(segment_lengths, dtype=float)))
     root = model.joint(0)

@@ -4,7 +4,7 @@
   <option timestep="0.0001" integrator="implicitfast" />
   <default>
     <default class="robot">
-      <geom contype="0" conaffinity="0" />
+      <geom contype="0" conaffinity="1" />
       <site group="3" rgba="1 0.2 0.2 1" />
       <default class="granular">
         <geom type="box" rgba="0.15 0.15 0.15 1" />

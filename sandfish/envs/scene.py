@@ -3,8 +3,9 @@
 Built from the body's :class:`~sandfish.models.spec.BodySpec` by :mod:`sandfish.models.mjcf`
 and edited for the environments: a top-view camera ``track`` that follows the body's centre of
 mass, a checker-textured semi-transparent bed long enough for a few body lengths of swimming,
-``nuserdata`` slots for the controller state, unlimited hinges, and optionally the
-``sandfish.granular`` engine plugin.
+``nuserdata`` slots for the controller state, and optionally the ``sandfish.granular`` engine
+plugin. The hinges keep the model's range: the implicit step holds them with MuJoCo's limit
+constraint (:mod:`sandfish.stepper`).
 
 Frames and units: world frame, z up, SI (m). The bed's free surface is the plane ``z = depth``
 above the body's mid-plane ``z = 0``.
@@ -29,8 +30,8 @@ def scene_and_assets(spec: BodySpec, depth: float, nuserdata: int,
     The scene (:func:`sandfish.models.mjcf.spec_scene_xml`) gets a top-view camera ``track``
     at ``depth + 1.6`` body lengths above the mid-plane that follows the body's centre of mass,
     a visual bed at least 12 body lengths long (x), and ``nuserdata`` slots of ``data.userdata``
-    for the controller state. The model's hinges are unlimited (the implicit step has no
-    constraint rows); the servo ``ctrlrange`` bounds the joint targets.
+    for the controller state. The model's hinges keep their range (limit constraints), and the
+    servo ``ctrlrange`` bounds the joint targets.
 
     Args:
       spec: the body. depth: depth of the body's mid-plane below the bed's free surface, m.
@@ -65,13 +66,7 @@ def scene_and_assets(spec: BodySpec, depth: float, nuserdata: int,
     height = depth + 1.6 * spec.length
     ET.SubElement(world, "camera", {"name": "track", "mode": "trackcom",
                                     "pos": f"0 0 {height:.6g}", "xyaxes": "1 0 0 0 1 0"})
-    body = ET.fromstring(spec_model_xml(spec))
-    # The implicit step has no constraint rows: a hinge pushed past its range by a random action
-    # would activate a limit. Unlimited hinges; the servos' ctrlrange still bounds the targets.
-    for joint in body.iter("joint"):
-        if joint.get("range") is not None:
-            joint.set("limited", "false")
-    body_xml = ET.tostring(body, encoding="unicode")
+    body_xml = spec_model_xml(spec)
     if plugin is not None:
         body_xml = native.add_plugin(body_xml, plugin)
     return ET.tostring(root, encoding="unicode"), {name: body_xml.encode()}

@@ -53,7 +53,9 @@ def model_filename(spec: BodySpec) -> str:
 def _defaults(root: ET.Element, spec: BodySpec) -> None:
     body_rgba, _ = _COLOURS[spec.name]
     top = ET.SubElement(ET.SubElement(root, "default"), "default", {"class": spec.name})
-    ET.SubElement(top, "geom", {"contype": "0", "conaffinity": "0"})
+    # Segments never collide with each other (contype 0) nor with the visual bed (contype =
+    # conaffinity = 0), but a rigid geom the user adds with contype 1 touches them (conaffinity 1).
+    ET.SubElement(top, "geom", {"contype": "0", "conaffinity": "1"})
     ET.SubElement(top, "site", {"group": "3", "rgba": "1 0.2 0.2 1"})
     granular = ET.SubElement(top, "default", {"class": "granular"})
     ET.SubElement(granular, "geom", {"type": "box", "rgba": body_rgba})

@@ -39,6 +39,8 @@ def _common_steps(spec: BodySpec, head_drag: str | None = None) -> list[str]:
     """Steps shared by both READMEs; ``head_drag`` describes the numeric's value(s)."""
     s = spec.servo
     head_drag = head_drag or _g(spec.head_drag)
+    post_x = 0.7 * spec.length  # the snout of the home pose is at x = L / 2
+    post_h, post_r = 2.0 * float(spec.segment_heights.max()), 0.5 * float(spec.segment_widths.max())
     return [
         "**Joints.** Hinge `joint_{i}` about local z joins `segment_{i}` (parent) to "
         "`segment_{i+1}` (child) at the child's front end; a positive angle turns the child "
@@ -62,8 +64,17 @@ def _common_steps(spec: BodySpec, head_drag: str | None = None) -> list[str]:
         f"`snout` on its leading face and the tail the site `tail_tip`. "
         f"`<numeric name=\"{HEAD_DRAG_NUMERIC}\">` = {head_drag} scales the force on "
         "leading faces (1 flat head, 0.3 tapered head: section 4.1, figure 1e caption). "
-        "Contacts are off (`contype` = `conaffinity` = 0): the medium acts only through the "
-        "granular force.",
+        "The medium acts only through the granular force: the bed geom is visual (`contype` "
+        "= `conaffinity` = 0) and the segments never collide with each other (`contype` = 0).",
+        "**Rigid obstacles.** The segment geoms have `conaffinity` = 1, so a rigid geom the "
+        "user adds with `contype=\"1\"` touches them, e.g. a fixed vertical post 0.2 body "
+        "lengths ahead of the `home` snout: `<geom name=\"post\" type=\"capsule\" "
+        f"fromto=\"{_g(post_x)} 0 {_g(-post_h)} {_g(post_x)} 0 {_g(post_h)}\" "
+        f"size=\"{_g(post_r)}\" contype=\"1\" conaffinity=\"0\"/>` in `<worldbody>` (a wall or a "
+        "floor likewise, a box or a plane). The hinge ranges are MuJoCo limit constraints. "
+        "The project's implicit step (`sandfish.stepper`, the native plugin's step) takes the "
+        "contact and limit forces from MuJoCo's solver, first order (plugins/granular/README.md, "
+        "\"Constraints\"); `tests/test_constraints.py` swims a sandfish into such a post.",
         f"**Simulation options.** timestep {_g(C.TIMESTEP)} s, integrator `{C.INTEGRATOR}` "
         "(kv is integrated implicitly; the servo is then stable on every segment, however light,"
         f" for timesteps below 2 kv/kp = {_g(2 * s.time_constant * 1e3)} ms). Every scene steps "
