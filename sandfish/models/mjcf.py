@@ -22,7 +22,8 @@ from sandfish.models.bodies import body_spec
 from sandfish.models.spec import BodySpec
 
 __all__ = ["model_xml", "scene_xml", "build_model", "build_scene", "model_filename",
-           "spec_model_xml", "spec_scene_xml", "HEAD_DRAG_NUMERIC", "SURFACE_NUMERIC"]
+           "spec_model_xml", "spec_scene_xml", "HEAD_DRAG_NUMERIC", "SURFACE_NUMERIC",
+           "LIMIT_SOLREF", "LIMIT_SOLIMP"]
 
 HEAD_DRAG_NUMERIC = "sandfish_head_drag"
 SURFACE_NUMERIC = "sandfish_bed_surface_z"
@@ -32,6 +33,14 @@ _COLOURS = {
     "robot": ("0.15 0.15 0.15 1", "0.45 0.45 0.50 1"),
 }
 _BED_RGBA = "0.86 0.76 0.55 0.25"
+# The hinge limits' soft-constraint parameters. MuJoCo's defaults (solref 0.02 s, solimp 0.9
+# 0.95) scale the limit's stiffness with the joint's effective inertia, tiny here: the robot's
+# joint_0 then holds 0.57 N m/rad, and its servo (kp 50 N m/rad) driven 0.2 rad past the range
+# goes 0.198 rad past it, under mj_step and the implicit step alike. With a 2 ms time constant
+# (20 steps of 1e-4 s; MuJoCo keeps it >= 2 timesteps) and impedance up to 0.9999 the same servo,
+# saturated at its 2.94 N m, stops 0.81 mrad past the range (tests/test_constraints.py).
+LIMIT_SOLREF = "0.002 1"
+LIMIT_SOLIMP = "0.99 0.9999 0.001"
 
 
 def _num(x: float) -> str:
@@ -61,7 +70,8 @@ def _defaults(root: ET.Element, spec: BodySpec) -> None:
     ET.SubElement(granular, "geom", {"type": "box", "rgba": body_rgba})
     spine = ET.SubElement(top, "default", {"class": "spine"})
     r = spec.servo.ctrl_range
-    joint = {"type": "hinge", "axis": "0 0 1", "range": _vec(-r, r)}
+    joint = {"type": "hinge", "axis": "0 0 1", "range": _vec(-r, r),
+             "solreflimit": LIMIT_SOLREF, "solimplimit": LIMIT_SOLIMP}
     if spec.servo.armature > 0.0:
         joint["armature"] = _num(spec.servo.armature)
     ET.SubElement(spine, "joint", joint)

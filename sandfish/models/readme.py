@@ -12,7 +12,7 @@ import numpy as np
 
 from sandfish import kinematics
 from sandfish.models import constants as C
-from sandfish.models.mjcf import HEAD_DRAG_NUMERIC, SURFACE_NUMERIC
+from sandfish.models.mjcf import HEAD_DRAG_NUMERIC, LIMIT_SOLIMP, LIMIT_SOLREF, SURFACE_NUMERIC
 from sandfish.models.sandfish import tapered_width
 from sandfish.models.spec import BodySpec
 
@@ -44,7 +44,10 @@ def _common_steps(spec: BodySpec, head_drag: str | None = None) -> list[str]:
     return [
         "**Joints.** Hinge `joint_{i}` about local z joins `segment_{i}` (parent) to "
         "`segment_{i+1}` (child) at the child's front end; a positive angle turns the child "
-        f"counter-clockwise about +z. Range +-{_g(math.degrees(s.ctrl_range))} deg"
+        f"counter-clockwise about +z. Range +-{_g(math.degrees(s.ctrl_range))} deg, a MuJoCo "
+        f"limit constraint with `solreflimit` \"{LIMIT_SOLREF}\" and `solimplimit` "
+        f"\"{LIMIT_SOLIMP}\" (stiffer than MuJoCo's default, which scales with the tiny "
+        "joint inertia: `sandfish/models/mjcf.py`)"
         + (f"; armature {_g(s.armature)} kg m^2 (a regulariser for the lightest segments, "
            "see `constants.py`)." if s.armature > 0 else "."),
         f"**Servos.** Position actuator `motor_{{i}}` (class `servo`) on every joint: kp = "
@@ -71,7 +74,9 @@ def _common_steps(spec: BodySpec, head_drag: str | None = None) -> list[str]:
         "lengths ahead of the `home` snout: `<geom name=\"post\" type=\"capsule\" "
         f"fromto=\"{_g(post_x)} 0 {_g(-post_h)} {_g(post_x)} 0 {_g(post_h)}\" "
         f"size=\"{_g(post_r)}\" contype=\"1\" conaffinity=\"0\"/>` in `<worldbody>` (a wall or a "
-        "floor likewise, a box or a plane). The hinge ranges are MuJoCo limit constraints. "
+        "floor likewise, a box or a plane); `priority=\"1\" solref=\"0.002 1\"` on it gives the "
+        "contact a stiffer time constant than MuJoCo's default 0.02 s, whose soft contact lets "
+        "the light segments sink millimetres into it. "
         "The project's implicit step (`sandfish.stepper`, the native plugin's step) takes the "
         "contact and limit forces from MuJoCo's solver, first order (plugins/granular/README.md, "
         "\"Constraints\"); `tests/test_constraints.py` swims a sandfish into such a post.",
