@@ -169,9 +169,9 @@ def test_errors_raise_simulation_error_or_value_error():
     with pytest.raises(SimulationError, match="NaN"):
         s.step()
     mujoco.mj_resetData(mn, d)
-    d.qpos[mn.jnt_qposadr[mn.joint("joint_0").id]] = 3.0  # beyond the joint range
-    with pytest.raises(SimulationError, match="constraint rows active"):
-        s.step()
+    d.qpos[mn.jnt_qposadr[mn.joint("joint_0").id]] = 3.0  # beyond the joint range: a limit row
+    s.step()  # held by the limit constraint (tests/test_constraints.py), no longer refused
+    assert d.nefc == 1 and d.efc_force[0] > 0.0
 
 
 def test_copied_data_and_threaded_batch_are_bit_identical():

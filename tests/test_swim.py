@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from sandfish import rft, swim
+from sandfish import models, rft, swim
 from sandfish.stepper import DEFAULT_DT
 from sandfish.targets import target
 
@@ -160,10 +160,23 @@ def test_cli_swim_bad_input_exits_2():
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
 
 
-def test_gait_beyond_the_joint_range_is_refused_up_front():
-    # Ref: section 6: beyond xi ~ 1.3 the robot's servos cannot reach A/lambda = 0.22.
+def test_gait_beyond_the_joint_range_runs_against_the_limits_or_is_refused_on_request():
+    # Ref: section 6: beyond xi ~ 1.3 the robot's servos cannot reach A/lambda = 0.22. By
+    # default the hinge limits hold the joints (measured: at most 1.5 mrad past the +-90 deg
+    # range after the start, eta 0.3856) and the result says what was exceeded;
+    # joint_limits="refuse" refuses the gait before any step.
     with pytest.raises(ValueError, match="joint range"):
-        swim.simulate("robot", "plastic-6mm", 0.22, 0.5, xi=1.6, cycles=1)
+        swim.simulate("robot", "plastic-6mm", 0.22, 0.5, xi=1.6, cycles=1,
+                      joint_limits="refuse")
+    res = swim.simulate("robot", "plastic-6mm", 0.22, 0.5, xi=1.6, cycles=1)
+    assert res.parameters["limits_exceeded"] == [
+        "joint range: needs 97.9 deg, the joints reach +-90 deg"]
+    assert res.parameters["joint_limits"] == "constrain"
+    reach = models.body_spec("robot").servo.ctrl_range
+    assert np.max(np.abs(res.joint_angles)) - reach < 3e-3
+    assert 0.3 < res.eta < 0.45
+    with pytest.raises(ValueError, match="joint_limits"):
+        swim.simulate("robot", joint_limits="clip")
 
 
 def test_dive_with_head_stress_slows_the_tapered_sandfish(tapered_lp):
