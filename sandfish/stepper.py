@@ -19,8 +19,25 @@ and damping. At dt = 1e-4 a cycle is within 0.1 % of dt = 5e-5, and dt = 1e-3 wi
 
 :class:`ExplicitStepper` is the reference the tests compare against at a tiny dt.
 
+Constraints (hinge limits, contacts with a rigid geom the user adds; the bed is a force field,
+not a geom): as MuJoCo's own implicit integrators do, first order. With constraint rows active,
+the granular Q is put into the smooth force (``qfrc_applied`` for the call, then restored) and
+MuJoCo's solver (``mj_fwdAcceleration``, ``mj_fwdConstraint``, in the mass metric M) gives
+``qfrc_constraint`` on the step's start state; the step then solves::
+
+    (M + dt (K + Kv) + dt^2 Kp) dv = dt (f + Q + qfrc_constraint) - dt^2 Kp v
+
+Without active rows the step is the one above, bit for bit. The constraint solve does not see
+the granular damping D (nor the servo gains): it takes Q as an explicit load. Measured
+(tests/test_constraints.py, plugins/granular/README.md "Constraints"): a servo pushing a robot
+hinge 0.2 rad past its range stops 0.8142 mrad past it, as under ``mj_step`` (0.8142); a
+sandfish swimming head-on into a wall sinks 0.12 mm into it (0.22 mm with the constraint solved
+without Q, the alternative); a post it slides along sinks 0.64 mm into a segment with the post's
+solref 0.002 s, but 4.2 mm with MuJoCo's default 0.02 s (0.8 mm without Q): the solver takes the
+granular drag on a segment moving into the post for a load pushing it out.
+
 Both raise :class:`SimulationError` on NaN/Inf state or any MuJoCo warning (never a silent
-reset). Bodies have no contacts or active joint limits: the bed is a force field, not a geom.
+reset).
 """
 
 from __future__ import annotations
@@ -214,7 +231,10 @@ class ImplicitStepper(_Runner):
     After :meth:`step`, ``data.qpos``/``qvel``/``time`` hold the new state; derived quantities
     (``xpos``, ``cvel``) are refreshed by the next step's ``mj_forward`` (call
     :meth:`refresh` to read them in between). ``last_forces`` holds the generalised granular
-    force (nv,) used in the latest step, computed from that step's starting state.
+    force (nv,) used in the latest step, computed from that step's starting state. With
+    constraint rows active, ``qfrc_constraint``/``efc_force`` hold MuJoCo's solve with Q in
+    the smooth force (so ``qfrc_smooth`` includes Q), and ``qacc_warmstart`` = ``qacc`` after
+    the step, as after ``mj_step``.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, granular: GranularForce,

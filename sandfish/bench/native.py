@@ -16,6 +16,8 @@ computed, vectorised, as :func:`sandfish.swim.simulate` does). Throughput: indep
 sandfish rollouts on 1 and 2 threads (:func:`sandfish.native.rollout_batch`), and
 ``mujoco.rollout`` of the exported scene (plain ``mj_step`` at its timestep). And the exported
 scene's trade-off: eta through plain ``mj_step`` at a few timesteps beside the implicit path's.
+And the cost of constraint rows (:func:`constraint_cost`): a joint at its limit, a contact with a
+rigid post, each against a bare ``mj_step`` of the same model and state, beside no row.
 """
 
 from __future__ import annotations
@@ -99,6 +101,82 @@ def _case(body, shape, root, medium, steps, repeats) -> dict:
         for name, (run, data) in methods.items():
             best[name] = min(best[name], _block(run, data, states[name], steps))
     return best
+
+
+# A rigid post (contype 1) pressed 0.5 mm into the side of the straight sandfish's segment 10.
+_POST = ('<geom name="post" type="capsule" fromto="{x:.6g} {y:.6g} -0.02 {x:.6g} {y:.6g} 0.02" '
+         'size="0.003" contype="1" conaffinity="0" priority="1" solref="0.002 1"/>')
+
+
+def _constrained_pair(body: str, case: str):
+    """(bare model, plugin model, data of each) with constraint rows active ("limit": the
+    robot's joint_0 at rest against its limit, its servo's target 0.2 rad past it; "contact":
+    the straight tapered sandfish with a post pressed into a segment's side; "none": the same
+    model and state with the limit dropped / the post moved away)."""
+    spec = models.body_spec(body, shape="tapered" if body == "sandfish" else None)
+    kw = {"shape": "tapered"} if body == "sandfish" else {}
+    bare_xml = models.model_xml(body, **kw)
+    plug_xml = native.granular_xml(body, "glass-3mm-lp" if body == "sandfish" else "plastic-6mm",
+                                   z_surface=spec.burial_depth, **kw)
+    if body == "sandfish":
+        i = 10
+        x = spec.length / 2.0 - float(np.sum(spec.segment_lengths[:i])) - \
+            spec.segment_lengths[i] / 2.0
+        y = spec.segment_widths[i] / 2.0 + 0.003 - 5e-4 + (1.0 if case == "none" else 0.0)
+        post = _POST.format(x=x, y=y)
+        bare_xml, plug_xml = (xml.replace("<worldbody>", "<worldbody>" + post, 1)
+                              for xml in (bare_xml, plug_xml))
+    pairs = []
+    for xml in (bare_xml, plug_xml):
+        native.library()
+        m = mujoco.MjModel.from_xml_string(xml)
+        m.opt.timestep = DEFAULT_DT
+        d = mujoco.MjData(m)
+        if body == "robot":
+            j = m.joint("joint_0").id
+            high = float(m.jnt_range[j][1])
+            m.actuator_ctrlrange[0] = [-high - 1.0, high + 1.0]
+            d.ctrl[0] = high + 0.2
+            d.qpos[m.jnt_qposadr[j]] = high + 8.142e-4  # the rest overshoot (test_constraints)
+            if case == "none":
+                m.jnt_limited[j] = 0
+        mujoco.mj_forward(m, d)
+        pairs.append((m, d))
+    return pairs
+
+
+def _constrained_cost(body: str, case: str, steps: int, repeats: int) -> tuple[dict, int]:
+    (bare_m, bare_d), (plug_m, nat_d) = _constrained_pair(body, case)
+    nat = native.NativeImplicitStepper(plug_m, nat_d)
+
+    def bare(k):
+        for _ in range(k):
+            mujoco.mj_step(bare_m, bare_d)
+
+    methods = {"bare": (bare, bare_d), "native": (lambda k: nat.run_controls(None, k), nat_d)}
+    states = {k: (d.qpos.copy(), d.qvel.copy()) for k, (_, d) in methods.items()}
+    best = dict.fromkeys(methods, float("inf"))
+    for _ in range(repeats):
+        for name, (run, data) in methods.items():
+            data.qacc_warmstart[:] = 0.0
+            best[name] = min(best[name], _block(run, data, states[name], steps))
+    return best, int(nat_d.nefc)
+
+
+def constraint_cost(steps: int = 1000, repeats: int = 5) -> list[Row]:
+    """Native step with constraint rows active against a bare ``mj_step`` of the same model
+    (and the same state, its own constraint solve included), beside the same without rows."""
+    rows = []
+    for body, case in (("robot", "limit"), ("robot", "none"), ("sandfish", "contact"),
+                       ("sandfish", "none")):
+        best, rows_at_end = _constrained_cost(body, case, steps, repeats)
+        label = {"limit": "joint_0 at its limit", "contact": "post in contact",
+                 "none": "no constraint row"}[case]
+        rows.append(Row("native", f"{body}, {label}: native step / bare mj_step",
+                        best["native"] / best["bare"], "x",
+                        f"{best['native'] * 1e6:.1f} vs {best['bare'] * 1e6:.1f} us/step; "
+                        f"{rows_at_end} rows after the block"))
+    return rows
 
 
 def realtime_factor(duration: float = 1.0) -> float:
@@ -205,5 +283,6 @@ def run(quick: bool = False) -> list[Row]:
         rows.append(Row("native", f"mujoco.rollout, exported sandfish scene, {threads} thread(s)",
                         mujoco_rollout_throughput(threads, steps=500 if quick else 2000),
                         "steps/s", f"plain mj_step, dt = {SCENE_TIMESTEP['sandfish']} s; {load}"))
+    rows.extend(constraint_cost(300 if quick else 1000, 3 if quick else 5))
     rows.extend(scene_eta())
     return rows
