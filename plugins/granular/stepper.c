@@ -80,6 +80,21 @@ static void servo_gains(const mjModel* m, const mjData* d, double* kp, double* k
   }
 }
 
+// Whether mj_collision can find a contact: a contype bit of some geom in the conaffinity of some
+// geom (conservative: the same geom, or two on one body, count), explicit pairs, flexes, or
+// contacts left from before. The models' segments (contype 0, conaffinity 1) alone never collide,
+// and mj_collision's broadphase over their 50 geoms would still cost ~1.7 us a step (measured,
+// tapered sandfish).
+static int may_collide(const mjModel* m, const mjData* d) {
+  if (d->ncon || m->npair || m->nflex) return 1;
+  int type = 0, affinity = 0;
+  for (int i = 0; i < m->ngeom; i++) {
+    type |= m->geom_contype[i];
+    affinity |= m->geom_conaffinity[i];
+  }
+  return (type & affinity) != 0;
+}
+
 // What the step needs of mj_forward: positions, M if need_m (no factorisation), velocities
 // (the plugin runs in mj_passive), actuation, the constraint rows and qfrc_smooth (with the
 // granular Q, which the plugin put in qfrc_passive).
@@ -93,7 +108,7 @@ static void forward(const mjModel* m, mjData* d, int need_m) {
   if (m->ntendon) mj_tendon(m, d);
   if (need_m) mj_makeM(m, d);
   mj_transmission(m, d);
-  mj_collision(m, d);
+  if (may_collide(m, d)) mj_collision(m, d);
   mj_makeConstraint(m, d);
   int constrained = d->nefc > 0;
   if (constrained) {
