@@ -4,13 +4,13 @@
   <option timestep="0.0001" integrator="implicitfast" />
   <default>
     <default class="robot">
-      <geom contype="0" conaffinity="0" />
+      <geom contype="0" conaffinity="1" />
       <site group="3" rgba="1 0.2 0.2 1" />
       <default class="granular">
         <geom type="box" rgba="0.15 0.15 0.15 1" />
       </default>
       <default class="spine">
-        <joint type="hinge" axis="0 0 1" range="-1.570796327 1.570796327" />
+        <joint type="hinge" axis="0 0 1" range="-1.570796327 1.570796327" solreflimit="0.002 1" solimplimit="0.99 0.9999 0.001" />
       </default>
       <default class="servo">
         <position kp="50" kv="0.1" ctrlrange="-1.570796327 1.570796327" forcerange="-2.941995 2.941995" />

@@ -12,7 +12,7 @@ import numpy as np
 
 from sandfish import kinematics
 from sandfish.models import constants as C
-from sandfish.models.mjcf import HEAD_DRAG_NUMERIC, SURFACE_NUMERIC
+from sandfish.models.mjcf import HEAD_DRAG_NUMERIC, LIMIT_SOLIMP, LIMIT_SOLREF, SURFACE_NUMERIC
 from sandfish.models.sandfish import tapered_width
 from sandfish.models.spec import BodySpec
 
@@ -39,10 +39,15 @@ def _common_steps(spec: BodySpec, head_drag: str | None = None) -> list[str]:
     """Steps shared by both READMEs; ``head_drag`` describes the numeric's value(s)."""
     s = spec.servo
     head_drag = head_drag or _g(spec.head_drag)
+    post_x = 0.7 * spec.length  # the snout of the home pose is at x = L / 2
+    post_h, post_r = 2.0 * float(spec.segment_heights.max()), 0.5 * float(spec.segment_widths.max())
     return [
         "**Joints.** Hinge `joint_{i}` about local z joins `segment_{i}` (parent) to "
         "`segment_{i+1}` (child) at the child's front end; a positive angle turns the child "
-        f"counter-clockwise about +z. Range +-{_g(math.degrees(s.ctrl_range))} deg"
+        f"counter-clockwise about +z. Range +-{_g(math.degrees(s.ctrl_range))} deg, a MuJoCo "
+        f"limit constraint with `solreflimit` \"{LIMIT_SOLREF}\" and `solimplimit` "
+        f"\"{LIMIT_SOLIMP}\" (stiffer than MuJoCo's default, which scales with the tiny "
+        "joint inertia: `sandfish/models/mjcf.py`)"
         + (f"; armature {_g(s.armature)} kg m^2 (a regulariser for the lightest segments, "
            "see `constants.py`)." if s.armature > 0 else "."),
         f"**Servos.** Position actuator `motor_{{i}}` (class `servo`) on every joint: kp = "
@@ -62,8 +67,19 @@ def _common_steps(spec: BodySpec, head_drag: str | None = None) -> list[str]:
         f"`snout` on its leading face and the tail the site `tail_tip`. "
         f"`<numeric name=\"{HEAD_DRAG_NUMERIC}\">` = {head_drag} scales the force on "
         "leading faces (1 flat head, 0.3 tapered head: section 4.1, figure 1e caption). "
-        "Contacts are off (`contype` = `conaffinity` = 0): the medium acts only through the "
-        "granular force.",
+        "The medium acts only through the granular force: the bed geom is visual (`contype` "
+        "= `conaffinity` = 0) and the segments never collide with each other (`contype` = 0).",
+        "**Rigid obstacles.** The segment geoms have `conaffinity` = 1, so a rigid geom the "
+        "user adds with `contype=\"1\"` touches them, e.g. a fixed vertical post 0.2 body "
+        "lengths ahead of the `home` snout: `<geom name=\"post\" type=\"capsule\" "
+        f"fromto=\"{_g(post_x)} 0 {_g(-post_h)} {_g(post_x)} 0 {_g(post_h)}\" "
+        f"size=\"{_g(post_r)}\" contype=\"1\" conaffinity=\"0\"/>` in `<worldbody>` (a wall or a "
+        "floor likewise, a box or a plane); `priority=\"1\" solref=\"0.002 1\"` on it gives the "
+        "contact a stiffer time constant than MuJoCo's default 0.02 s, whose soft contact lets "
+        "the light segments sink millimetres into it. "
+        "The project's implicit step (`sandfish.stepper`, the native plugin's step) takes the "
+        "contact and limit forces from MuJoCo's solver, first order (plugins/granular/README.md, "
+        "\"Constraints\"); `tests/test_constraints.py` swims a sandfish into such a post.",
         f"**Simulation options.** timestep {_g(C.TIMESTEP)} s, integrator `{C.INTEGRATOR}` "
         "(kv is integrated implicitly; the servo is then stable on every segment, however light,"
         f" for timesteps below 2 kv/kp = {_g(2 * s.time_constant * 1e3)} ms). Every scene steps "
