@@ -28,9 +28,9 @@ from sandfish.media import Medium, get_medium, medium_names
 from sandfish.stepper import DEFAULT_DT
 from sandfish.validation import Param
 
-__all__ = ["Scenario", "JointWave", "FIELDS", "BODIES", "STEPPERS", "JOINT_LIMITS", "BODY_DEFAULTS",
-           "MAX_STEPS", "MAX_SAMPLES", "body_defaults", "gait_limits_exceeded", "mean_axis_angle",
-           "place_on_wave", "resolve_stepper"]
+__all__ = ["Scenario", "JointWave", "FIELDS", "BODIES", "STEPPERS", "JOINT_LIMITS",
+           "BODY_DEFAULTS", "MAX_STEPS", "MAX_SAMPLES", "MJ_STEP_MAX_DT", "body_defaults",
+           "gait_limits_exceeded", "mean_axis_angle", "place_on_wave", "resolve_stepper"]
 
 BODIES = ("sandfish", "robot")
 # How a run is stepped: "auto" (the native implicit step where its library loads, else the
@@ -53,6 +53,12 @@ BODY_DEFAULTS = {
               "a_over_lambda": 0.2, "frequency": 0.5},
 }
 SHAPES = {"sandfish": ("tapered", "uniform"), "robot": ("box",)}
+
+# Largest timestep of plain mj_step (the granular force explicit) that still gives a meaningful
+# run, s: the sandfish's eta is 2.1 % off at 1e-4 s, 18 % at 2e-4 s and meaningless (even
+# negative) by 5e-4 s; the robot's heavy segments are within 0.5 % at 1e-3 s
+# (plugins/granular/README.md, "The exported scenes' timestep"). The implicit steps take 1e-3.
+MJ_STEP_MAX_DT = {"sandfish": 1e-4, "robot": 1e-3}
 
 # The work one run may ask for. At the default dt of 1e-4 s, 1e7 physics steps are 1000 s of
 # simulated time, about 15 minutes of the native step on one core (BENCHMARKS.md: ~60-90 us per
@@ -288,6 +294,11 @@ class Scenario:
             object.__setattr__(self, "head_drag", float(spec.head_drag))
         self._check_work()
         self._check_joint_range()
+        if self.stepper == "mj_step" and self.dt > MJ_STEP_MAX_DT[self.body]:
+            raise ValueError(
+                f"dt must lie in [1e-07, {MJ_STEP_MAX_DT[self.body]:g}] s with stepper mj_step for "
+                f"the {self.body} (the explicit granular force is off by > 2 % beyond, "
+                f"plugins/granular/README.md), got {self.dt:g}; or take an implicit stepper")
 
     # --- derived ------------------------------------------------------------------------------
     @functools.cached_property

@@ -184,12 +184,9 @@ def _unstable_errors():
     from sandfish.stepper import SimulationError
 
     return [
-        (SimulationError("40 constraint rows active at t = 0.0123 s: the implicit step has no "
-                         "contacts or limits"), "smaller --a-over-lambda"),
         (SimulationError("state became NaN/Inf at step 9 (t = 0.0009 s, first bad dof 2)"),
          "lower --dt"),
         (status_error(3, 1234, 0.1234), "lower --dt"),  # native: singular matrix
-        (status_error(1, 10, 0.001), "smaller --a-over-lambda"),  # native: a joint limit
         (np.linalg.LinAlgError("Singular matrix"), "lower --dt"),
         (NativeUnavailable("no compiler\nsecond line"), "--stepper python"),
     ]
@@ -212,14 +209,15 @@ def test_expected_run_failures_are_one_line_with_what_to_change(capsys, monkeypa
         cli_main(["swim", "--cycles", "0.5"])
 
 
-def test_robot_driven_into_its_joint_limits_is_one_line(capsys):
-    # measured: the robot at A/lambda = 0.5, 5 Hz, 1 m deep, dt = 1 ms hits its +-90 deg joint
-    # limit at step 79 (t = 0.078 s), "constraint rows active" from the implicit step
+def test_robot_driven_into_its_joint_limits_runs_against_them(capsys):
+    # The robot at A/lambda = 0.5, 5 Hz, 1 m deep, dt = 1 ms reaches its +-90 deg joint limit
+    # at t = 0.078 s. The stable step takes the limit's force from MuJoCo's solver (it refused
+    # such a run before): it completes, and says what the gait exceeds, one note line.
     code, err = _cli(["swim", "--body", "robot", "--a-over-lambda", "0.5", "--frequency", "5",
                       "--depth", "1", "--dt", "1e-3", "--cycles", "0.5",
                       "--transient-cycles", "0"], capsys)
-    assert code == 2 and len(err) == 1, err
-    assert "constraint rows active" in err[0] and "smaller --a-over-lambda" in err[0]
+    assert code == 0 and len(err) == 1, err
+    assert "note: the gait exceeds the robot's joint speed" in err[0]
 
 
 def test_sweep_whose_point_goes_unstable_is_one_line(files, tmp_path, capsys, monkeypatch):

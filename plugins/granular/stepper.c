@@ -24,8 +24,7 @@
 
 // Status codes (sandfish/native/stepper.py names them); 1 (active constraint rows) is no longer
 // returned: the step takes constraint forces from MuJoCo's solver.
-enum { SF_OK = 0, SF_CONSTRAINT = 1, SF_NONFINITE = 2, SF_SINGULAR = 3, SF_NOPLUGIN = 4,
-       SF_NOMEM = 5 };
+enum { SF_OK = 0, SF_NONFINITE = 2, SF_SINGULAR = 3, SF_NOPLUGIN = 4, SF_NOMEM = 5 };
 enum { SF_SOLVE_TREE = 0, SF_SOLVE_DENSE = 1 };
 
 // Solve a x = b in place (a: n x n row-major, destroyed; b -> x). Returns 0, or 1 if singular.

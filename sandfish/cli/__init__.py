@@ -77,10 +77,6 @@ def _what_to_change(err: Exception) -> str | None:
     from sandfish.native.loader import NativeUnavailable
     from sandfish.stepper import SimulationError
 
-    if isinstance(err, SimulationError) and "constraint rows active" in str(err):
-        # sandfish.stepper / plugins/granular/stepper.c: a joint reached its range limit
-        return ("a joint was driven to its range limit by the forces: ask for a smaller "
-                "--a-over-lambda, --depth, --head-stress-factor or --frequency")
     if isinstance(err, (SimulationError, np.linalg.LinAlgError)):
         return "the simulation went unstable: lower --dt (time step) or --depth"
     if isinstance(err, (NativeUnavailable, BuildError)):

@@ -56,10 +56,7 @@ def _sweep(args) -> int:
                             progress=not args.no_progress)
         except (KindUnavailable, RuntimeError) as err:
             hint, cause = "", err.__cause__
-            if "constraint rows active" in str(cause):  # a joint reached its range limit
-                hint = ("; a joint was driven to its range limit: smaller a_over_lambda, depth, "
-                        "head_stress_factor or frequency in the config")
-            elif type(cause).__name__ in ("SimulationError", "LinAlgError"):
+            if type(cause).__name__ in ("SimulationError", "LinAlgError"):
                 hint = "; the simulation went unstable: lower dt or depth in the config"
             print(f"sandfish sweep: error: {' '.join(str(err).split())}{hint}",
                   file=sys.stderr)

@@ -32,7 +32,7 @@ _OPTIONS = (
 
 def _help(field: str) -> str:
     param = FIELDS[field]
-    default = "" if param.default is None else f"; default {param.default:g}"
+    default = "" if param.default is None else f"; default {param.default}"
     return f"{param.doc}: {param.allowed()}{default}"
 
 
@@ -47,6 +47,8 @@ def register(subparsers) -> None:
                    help="sandfish tapered (default) or uniform; robot box")
     for option, field, kind in _OPTIONS:
         p.add_argument(option, dest=field, type=kind, default=None, help=_help(field))
+    p.add_argument("--joint-limits", choices=FIELDS["joint_limits"].choices,
+                   default="constrain", help=_help("joint_limits"))
     p.add_argument("--stepper", choices=STEPPERS, default="auto",
                    help="auto (native where it loads), native, python, mj_step (plain MuJoCo)")
     p.add_argument("--inertia-free", action="store_true",
@@ -73,7 +75,7 @@ def _swim(args) -> int:
               if getattr(args, field) is not None}
     medium = resolve_medium(args) if (args.medium or args.medium_file) else None
     scenario = Scenario(body=args.body, medium=medium, shape=args.shape, stepper=args.stepper,
-                        **fields)
+                        joint_limits=args.joint_limits, **fields)
     if args.inertia_free:
         res = swim.simulate_inertia_free(scenario, recoil=not args.no_recoil)
     else:

@@ -1,7 +1,7 @@
 """`NativeImplicitStepper`: the implicit step of :class:`sandfish.stepper.ImplicitStepper` in C.
 
 Same interface (``step(ctrl)``, ``run(duration, control, on_step)``, ``steps``, ``dt``,
-``last_forces``, ``refresh()``) and the same checks (NaN/Inf state, active constraint rows, any
+``last_forces``, ``refresh()``) and the same checks (NaN/Inf state, any
 MuJoCo warning raise :class:`~sandfish.stepper.SimulationError`), plus :meth:`run_controls`,
 which takes one control row per step and loops in compiled code without returning to Python.
 The model must carry the ``sandfish.granular`` plugin (:func:`sandfish.native.granular_model`),
@@ -32,8 +32,6 @@ SOLVERS = {"tree": 0, "dense": 1}
 
 _DP = ctypes.POINTER(ctypes.c_double)
 _MESSAGES = {
-    1: "constraint rows active: the implicit step has no contacts or limits "
-       "(disable contact, drop joint limits)",
     2: "velocity became NaN/Inf",
     3: "implicit solve failed: singular matrix",
     4: "model has no sandfish.granular plugin instance",
