@@ -198,10 +198,11 @@ def test_killed_worker_loses_no_finished_point(tmp_path):
 
 def test_a_robot_gait_beyond_the_joint_range_is_refused_before_any_point_runs(tmp_path):
     # Every point's Scenario is built before the first point runs (the kinds' precheck), so a
-    # gait the joints cannot follow (the robot at xi 1.6, A/lambda 0.22: 98 deg; section 6) is
-    # reported with nothing computed or stored.
+    # gait the joints cannot follow (the robot at xi 1.6, A/lambda 0.22: 98 deg; section 6),
+    # refused on request (joint_limits = "refuse"), is reported with nothing computed or stored.
     spec = {"name": "xi", "base": {"kind": "simulate", "body": "robot", "a_over_lambda": 0.22,
-                                   "cycles": 0.5, "transient_cycles": 0.0},
+                                   "cycles": 0.5, "transient_cycles": 0.0,
+                                   "joint_limits": "refuse"},
             "grid": {"xi": [1.0, 1.6]}}
     with pytest.raises(ValueError, match="joint range"):
         _run(spec, tmp_path / "store", SerialExecutor())
