@@ -118,12 +118,12 @@ def test_fuzz_no_nan_no_warning_no_exception(case):
 
 # Measured with the native step on 2026-12-16 (this file, seed 0): the cases whose largest
 # CoM speed (end of step or step mean) exceeds its body's bound today, with that speed, m/s.
-# Every sandfish case does; no robot case does (its largest: 0.709 m/s, joints bang-bang).
+# Every sandfish case does; no robot case does (its largest: 0.878 m/s, joints bang-bang).
 EXCEEDED_TODAY: dict[tuple[str, str, str, str], float] = {
     **{("sandfish", task, "gait", "random"): 6.21 for task in ("swim", "swim_efficiently")},
     **{("sandfish", task, "gait", "bang_bang"): 2.88 for task in ("swim", "swim_efficiently")},
-    **{("sandfish", task, "joints", "random"): 112.0 for task in ("swim", "swim_efficiently")},
-    **{("sandfish", task, "joints", "bang_bang"): 292.0
+    **{("sandfish", task, "joints", "random"): 106.5 for task in ("swim", "swim_efficiently")},
+    **{("sandfish", task, "joints", "bang_bang"): 436.2
        for task in ("swim", "swim_efficiently")},
 }
 
@@ -133,8 +133,8 @@ def _speed_case(case):
     if exceeded is None:
         return pytest.param(case, id="-".join(case))
     reason = (f"measured {exceeded:.3g} m/s for {case[0]} under {case[3]} {case[2]} actions "
-              f"(bound {SPEED_BOUNDS[case[0]]:g} m/s): today's servos have no force limit, the "
-              f"hinges no limits (sandfish/envs/scene.py) and the drag is rate-independent")
+              f"(bound {SPEED_BOUNDS[case[0]]:g} m/s): the hinge limits hold, but the sandfish's "
+              f"servos have no torque or power limit and the drag is rate-independent")
     return pytest.param(case, id="-".join(case),
                         marks=pytest.mark.xfail(strict=True, reason=reason))
 
