@@ -1,4 +1,5 @@
-"""The soft-sphere DEM system: particle state, a rigid box, an optional moving intruder.
+"""The soft-sphere DEM system: particle state, a rigid box, an optional moving intruder, and
+optional rigid boxes moved by a body simulation (:mod:`sandfish.dem.coupled`).
 
 World frame, z up, SI units. Particles are spheres (radius, mass, moment of inertia 2/5 m r^2)
 that interact through the paper's contact law (see :mod:`sandfish.dem.contact`), with rigid box
@@ -20,11 +21,16 @@ from sandfish.dem.contact import ContactLaw, ContactLaws
 from sandfish.dem.energy import contact_energy_and_overlap
 from sandfish.dem.integrate import forces_now, run
 from sandfish.dem.intruders import (
+    BODY_SLOTS,
     N_FACES,
     SHAPE_BOX,
     SHAPE_CYLINDER,
+    BoxBodies,
     RodMotion,
+    bodies_overlap_mask,
+    body_poses,
     intruder_overlap_mask,
+    no_bodies,
 )
 from sandfish.dem.neighbours import NeighbourList
 from sandfish.dem.presets import GRAVITY, DemPreset, get_preset
@@ -172,6 +178,13 @@ class DemSystem:
         self.shear = np.zeros((3, 0))
         self.shear_wall = np.zeros((self.n, 18))
         self.shear_rod = np.zeros((self.n, 3))
+        # the boxes of a coupled body (none by default), their contact history per grain and
+        # their mean load (force, torque about the centre; N, N m) over the last step() call
+        self.bodies: BoxBodies = no_bodies()
+        self.slot_body = np.full((self.n, BODY_SLOTS), -1, np.int64)
+        self.shear_body = np.zeros((self.n, BODY_SLOTS, 3))
+        self.body_load = np.zeros((0, 6))
+        self.body_reaction = np.zeros(3)
         self.set_tangential(tangential)
 
     # --- state ------------------------------------------------------------------------------
@@ -215,6 +228,34 @@ class DemSystem:
             return np.zeros(self.n, bool)
         return intruder_overlap_mask(self.pos, self.rad, rod)
 
+    def set_bodies(self, center, rotation, half_extents, velocity, omega) -> None:
+        """Place M rigid boxes (a body's segments) at their current poses and velocities, for
+        the next :meth:`step` (they move kinematically over it: see
+        :class:`sandfish.dem.intruders.BoxBodies` for the arrays, world frame, SI). The grains'
+        contact history on box ``b`` is kept while the number of boxes stays the same."""
+        center = np.ascontiguousarray(center, dtype=float).reshape(-1, 3)
+        m = center.shape[0]
+        rotation = np.ascontiguousarray(rotation, dtype=float).reshape(m, 3, 3)
+        half = np.ascontiguousarray(half_extents, dtype=float).reshape(m, 3)
+        velocity = np.ascontiguousarray(velocity, dtype=float).reshape(m, 3)
+        omega = np.ascontiguousarray(omega, dtype=float).reshape(m, 3)
+        if not np.all(half > 0):
+            raise ValueError(f"half_extents must be > 0 m, got {half!r}")
+        for name, arr in (("center", center), ("rotation", rotation), ("velocity", velocity),
+                          ("omega", omega)):
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name} of the bodies must be finite, got {arr!r}")
+        if m != self.bodies.center.shape[0]:
+            self.slot_body[:] = -1
+            self.shear_body[:] = 0.0
+        self.bodies = BoxBodies(center, rotation, half, np.linalg.norm(half, axis=1), velocity,
+                                omega)
+        self._forces_valid = False
+
+    def overlaps_bodies(self) -> np.ndarray:
+        """(N,) bool: particles touching or inside any box of :attr:`bodies`."""
+        return bodies_overlap_mask(self.pos, self.rad, self.bodies)
+
     def remove_particles(self, mask):
         """Delete the particles where ``mask`` is True (e.g. those overlapping a new intruder)."""
         keep = ~np.asarray(mask, bool)
@@ -226,7 +267,7 @@ class DemSystem:
         self.nidx = np.ascontiguousarray(new_id[self.nidx[kept_pair]], dtype=np.int64)
         self.shear = np.ascontiguousarray(self.shear[:, kept_pair])
         for name in ("pos", "rad", "vel", "omg", "frc", "trq", "mass", "inv_m", "inv_i",
-                     "shear_wall", "shear_rod"):
+                     "shear_wall", "shear_rod", "slot_body", "shear_body"):
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[keep]))
         self._forces_valid = False
 
@@ -246,6 +287,8 @@ class DemSystem:
         self.shear[:] = 0.0
         self.shear_wall[:] = 0.0
         self.shear_rod[:] = 0.0
+        self.slot_body[:] = -1
+        self.shear_body[:] = 0.0
         self._forces_valid = False
 
     def _container(self) -> Container:
@@ -271,15 +314,24 @@ class DemSystem:
         self.nstart, self.nidx, self.shear = nlist
 
     def _refresh_forces(self):
+        self.body_load = np.zeros((self.bodies.center.shape[0], 6))
+        self.body_reaction = np.zeros(3)
         self._keep_list(forces_now(self._grain_arrays(), self._neighbour_list(),
                                    self._container(), self._rod_motion(), self._laws(),
-                                   float(self.preset.skin), numba.get_num_threads() == 1))
+                                   float(self.preset.skin), numba.get_num_threads() == 1,
+                                   self.bodies, self.slot_body, self.shear_body,
+                                   self.body_load, self.body_reaction))
         self._forces_valid = True
 
     # --- stepping ---------------------------------------------------------------------------
     def step(self, nsteps: int, *, viscous: float = 0.0) -> np.ndarray:
         """Advance ``nsteps`` time steps. Returns the intruder's per-face forces (6 x 3, N,
-        world frame; face order in :data:`sandfish.dem.intruders.N_FACES`) averaged over them."""
+        world frame; face order in :data:`sandfish.dem.intruders.N_FACES`) averaged over them.
+
+        The boxes of :attr:`bodies` move over the steps at their velocities and end there;
+        their load averaged over the steps is left in :attr:`body_load` (M x 6: force, N,
+        and torque about the box centre, N m, world frame) and what they put on the grains in
+        :attr:`body_reaction` (3, N)."""
         nsteps = int(nsteps)
         if nsteps < 0:
             raise ValueError(f"nsteps must be >= 0, got {nsteps}")
@@ -291,9 +343,20 @@ class DemSystem:
         rod = self._rod_motion()
         stepping = Stepping(float(self.dt), self.g, float(self.preset.skin), float(viscous),
                             numba.get_num_threads() == 1)
+        bodies = self.bodies
+        body_sum = np.zeros((bodies.center.shape[0], 6))
+        reaction_sum = np.zeros(3)
         _, nlist = run(self._grain_arrays(), self._neighbour_list(), self._container(), rod,
-                       self._laws(), stepping, nsteps, face_sum)
+                       self._laws(), stepping, nsteps, face_sum, bodies, self.slot_body,
+                       self.shear_body, body_sum, reaction_sum)
         self._keep_list(nlist)
+        if bodies.center.shape[0] > 0:
+            center = np.empty_like(bodies.center)
+            rotation = np.empty_like(bodies.rotation)
+            body_poses(bodies, nsteps * self.dt, center, rotation)
+            self.bodies = bodies._replace(center=center, rotation=rotation)
+        self.body_load = body_sum / nsteps
+        self.body_reaction = reaction_sum / nsteps
         if not np.all(np.isfinite(self.pos)):
             raise FloatingPointError(
                 f"DEM state became non-finite after {self.steps + nsteps} steps "
@@ -359,7 +422,7 @@ class DemSystem:
 
     # --- checkpoints ------------------------------------------------------------------------
     _ARRAYS = ("pos", "rad", "vel", "omg", "frc", "trq", "mass", "inv_m", "inv_i", "g",
-               "nstart", "nidx", "shear", "shear_wall", "shear_rod")
+               "nstart", "nidx", "shear", "shear_wall", "shear_rod", "slot_body", "shear_body")
 
     def save(self, path: str | os.PathLike, **meta) -> None:
         """Write a checkpoint (npz, atomically); ``meta`` values must be numbers or strings."""
@@ -376,6 +439,9 @@ class DemSystem:
             extra.update(rod_shape=np.asarray(r.shape), rod_half=np.asarray(r.half_extents),
                          rod_center=np.asarray(r.center), rod_yaw=np.asarray(r.yaw),
                          rod_velocity=np.asarray(r.velocity))
+        if self.bodies.center.shape[0] > 0:
+            extra.update({f"bodies_{k}": np.asarray(v)
+                          for k, v in self.bodies._asdict().items()})
         meta_arrays = {f"meta_{k}": np.asarray(v) for k, v in meta.items()}
         with atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
@@ -395,7 +461,11 @@ class DemSystem:
         sys_ = cls(str(data["preset"]), data["pos"], data["rad"], box, dt=float(data["s_dt"]),
                    tangential=str(data["tangential"]))
         for name in cls._ARRAYS:
-            setattr(sys_, name, np.ascontiguousarray(data[name]))
+            if name in data:  # checkpoints from before the coupled bodies lack their history
+                setattr(sys_, name, np.ascontiguousarray(data[name]))
+        if "bodies_center" in data:
+            sys_.bodies = BoxBodies(*(np.ascontiguousarray(data[f"bodies_{k}"])
+                                      for k in BoxBodies._fields))
         for name in ("time", "k", "gn", "gt", "kt", "mu_pp", "mu_wall", "mu_bp", "intruder_time"):
             setattr(sys_, name, float(data[f"s_{name}"]))
         sys_.steps = int(data["s_steps"])

@@ -6,7 +6,7 @@ forces at the new positions, closing half kick. The closing half kick of one ste
 over the grains with the opening half kick and the drift of the next (same operations, same
 order). The half list (:mod:`sandfish.dem.neighbours`) is rebuilt when a grain has moved more
 than half the skin since the last build; forces come from :mod:`sandfish.dem.forces` (grains,
-walls) and :mod:`sandfish.dem.intruders` (the rod).
+walls) and :mod:`sandfish.dem.intruders` (the rod; the boxes of a swimming body).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numba as nb
 import numpy as np
 
 from sandfish.dem.forces import ForceScratch, new_scratch, particle_forces
-from sandfish.dem.intruders import N_FACES, intruder_forces
+from sandfish.dem.intruders import N_FACES, bodies_forces, body_poses, intruder_forces
 from sandfish.dem.neighbours import rebuild_list
 
 __all__ = ["forces_now", "run"]
@@ -67,10 +67,13 @@ def _kick_drift(pos, vel, omg, frc, trq, inv_m, inv_i, g, h, kicks, damp, dt, re
 
 
 @nb.njit(cache=True)
-def forces_now(grains, nlist, box, rod, laws, skin, serial):
+def forces_now(grains, nlist, box, rod, laws, skin, serial, bodies, slot_body, shear_body,
+               body_load, reaction):
     """Forces at the current state with a fresh list: ``grains.frc``/``grains.trq`` from the
-    grains, walls and (if ``rod.on``) the intruder at ``rod.center``; tangential
-    displacements carried over, not advanced. Structures as :func:`run`. Returns the new
+    grains, walls, (if ``rod.on``) the intruder at ``rod.center`` and the boxes of ``bodies``
+    at their start poses (their load into ``body_load``, M x 6, the grains' share into
+    ``reaction``, 3); tangential displacements
+    carried over, not advanced. Structures as :func:`run`. Returns the new
     :class:`sandfish.dem.neighbours.NeighbourList`.
     """
     history = laws.history
@@ -81,11 +84,17 @@ def forces_now(grains, nlist, box, rod, laws, skin, serial):
     if rod.on:
         intruder_forces(grains, rod, rod.center, laws.rod, history, 0.0,
                         np.zeros((N_FACES, 3)))
+    if bodies.center.shape[0] > 0:
+        body_load[:, :] = 0.0
+        reaction[:] = 0.0
+        bodies_forces(grains, bodies, bodies.center, bodies.rotation, slot_body, shear_body,
+                      laws.rod, history, 0.0, body_load, reaction)
     return current
 
 
 @nb.njit(cache=True)
-def run(grains, nlist, box, rod, laws, stepping, nsteps, face_sum):
+def run(grains, nlist, box, rod, laws, stepping, nsteps, face_sum, bodies, slot_body,
+        shear_body, body_sum, reaction_sum):
     """Advance ``nsteps`` velocity-Verlet steps.
 
     ``grains``: :class:`sandfish.dem.state.GrainArrays`, updated in place; ``grains.frc`` and
@@ -99,6 +108,11 @@ def run(grains, nlist, box, rod, laws, stepping, nsteps, face_sum):
     average). ``laws``: :class:`sandfish.dem.contact.ContactLaws`. ``stepping``:
     :class:`sandfish.dem.state.Stepping` (dt, gravity, skin, the quench drag ``viscous``,
     ``serial`` for one thread, see :func:`sandfish.dem.forces.particle_forces`).
+    ``bodies``: :class:`sandfish.dem.intruders.BoxBodies` (M boxes, M = 0 for none) moved
+    kinematically from their start poses; ``slot_body``/``shear_body`` their contact history
+    (:func:`sandfish.dem.intruders.bodies_forces`); ``body_sum`` (M x 6) accumulates each box's
+    force (N) and torque about its centre (N m) summed over the steps, ``reaction_sum`` (3) the
+    force the boxes put on the grains, summed likewise.
     Returns (neighbour-list builds, the NeighbourList) for the next call.
     """
     pos, vel, omg, frc, trq = grains.pos, grains.vel, grains.omg, grains.frc, grains.trq
@@ -116,6 +130,10 @@ def run(grains, nlist, box, rod, laws, stepping, nsteps, face_sum):
     center = np.empty(3)
     face_step = np.zeros((N_FACES, 3))
     damp = math.exp(-viscous * dt) if viscous > 0.0 else 1.0
+    n_bodies = bodies.center.shape[0]
+    body_centers = bodies.center.copy()
+    body_rotations = bodies.rotation.copy()
+    body_step = np.zeros((n_bodies, 6))
     for step in range(nsteps):
         moved = _kick_drift(pos, vel, omg, frc, trq, inv_m, inv_i, g, half_dt,
                             1 if step == 0 else 2, damp, dt, ref, disp2)
@@ -134,6 +152,12 @@ def run(grains, nlist, box, rod, laws, stepping, nsteps, face_sum):
             face_step[:, :] = 0.0
             intruder_forces(grains, rod, center, laws.rod, history, dt, face_step)
             face_sum += face_step
+        if n_bodies > 0:
+            body_poses(bodies, (step + 1) * dt, body_centers, body_rotations)
+            body_step[:, :] = 0.0
+            bodies_forces(grains, bodies, body_centers, body_rotations, slot_body, shear_body,
+                          laws.rod, history, dt, body_step, reaction_sum)
+            body_sum += body_step
     if nsteps > 0:
         _kick(vel, omg, frc, trq, inv_m, inv_i, g, half_dt)
     return builds, current

@@ -18,7 +18,8 @@ import numpy as np
 from sandfish.dem.contact import contact_force
 
 __all__ = ["N_FACES", "SHAPE_BOX", "SHAPE_CYLINDER", "RodMotion", "closest_on_intruder",
-           "intruder_forces", "intruder_overlap_mask"]
+           "intruder_forces", "intruder_overlap_mask", "BODY_SLOTS", "BoxBodies", "no_bodies",
+           "turned", "body_poses", "bodies_forces", "bodies_overlap_mask"]
 
 # Faces of the rigid intruder, in the order the face-force accumulator stores them. For the
 # square rod: the two end caps (+x, -x of the rod frame), then the four sides (+y, -y, +z, -z).
@@ -218,4 +219,256 @@ def intruder_overlap_mask(pos, rad, rod):
         qx, qy, qz, inside, _ = closest_on_intruder(shape, half, p[0], p[1], p[2])
         dist = math.sqrt((p[0] - qx) ** 2 + (p[1] - qy) ** 2 + (p[2] - qz) ** 2)
         out[i] = inside or dist < rad[i]
+    return out
+
+
+# --- many rigid boxes (the segments of a swimming body) ----------------------------------------
+
+# Contact-history slots per grain for the boxes of a :class:`BoxBodies`: a grain touches at most
+# the two or three segments meeting at a joint; a fourth simultaneous contact (never seen in the
+# tiny runs of tests/test_dem_swim.py) is computed without tangential history.
+BODY_SLOTS = 4
+
+
+class BoxBodies(NamedTuple):
+    """M rigid oriented boxes moved kinematically during a DEM step loop (a body's segments).
+
+    Over the loop each box translates at its constant ``velocity`` and turns at its constant
+    ``omega`` about its centre; a grain in contact sees the surface velocity v + omega x r at
+    the contact point (r from the box centre). With M = 0 there are no boxes.
+
+    Attributes:
+      center: (M, 3) box centres at the start of the loop, m, world frame.
+      rotation: (M, 3, 3) box axes as columns (world = rotation @ local) at the start.
+      half_extents: (M, 3) half sizes along the box axes, m.
+      bounding_radius: (M,) radius of the sphere about the centre holding the box, m.
+      velocity: (M, 3) translational velocity of the centre, m/s, world frame.
+      omega: (M, 3) angular velocity, rad/s, world frame.
+    """
+
+    center: np.ndarray
+    rotation: np.ndarray
+    half_extents: np.ndarray
+    bounding_radius: np.ndarray
+    velocity: np.ndarray
+    omega: np.ndarray
+
+
+def no_bodies() -> BoxBodies:
+    """The empty :class:`BoxBodies` (M = 0)."""
+    return BoxBodies(np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros(0),
+                     np.zeros((0, 3)), np.zeros((0, 3)))
+
+
+@nb.njit(cache=True)
+def turned(rotation, omega, t, out):
+    """``out`` = R(omega t) @ ``rotation`` (Rodrigues' formula; omega in rad/s, t in s)."""
+    wx = omega[0] * t
+    wy = omega[1] * t
+    wz = omega[2] * t
+    th = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if th == 0.0:
+        out[:, :] = rotation
+        return
+    kx = wx / th
+    ky = wy / th
+    kz = wz / th
+    c = math.cos(th)
+    s = math.sin(th)
+    v = 1.0 - c
+    r = np.empty((3, 3))
+    r[0, 0] = c + kx * kx * v
+    r[0, 1] = kx * ky * v - kz * s
+    r[0, 2] = kx * kz * v + ky * s
+    r[1, 0] = ky * kx * v + kz * s
+    r[1, 1] = c + ky * ky * v
+    r[1, 2] = ky * kz * v - kx * s
+    r[2, 0] = kz * kx * v - ky * s
+    r[2, 1] = kz * ky * v + kx * s
+    r[2, 2] = c + kz * kz * v
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = (r[a, 0] * rotation[0, b] + r[a, 1] * rotation[1, b]
+                         + r[a, 2] * rotation[2, b])
+
+
+@nb.njit(cache=True)
+def body_poses(bodies, t, centers, rotations):
+    """Centres (M, 3) and rotations (M, 3, 3) of the boxes ``t`` s after the loop start."""
+    for b in range(bodies.center.shape[0]):
+        for a in range(3):
+            centers[b, a] = bodies.center[b, a] + bodies.velocity[b, a] * t
+        turned(bodies.rotation[b], bodies.omega[b], t, rotations[b])
+
+
+@nb.njit(cache=True)
+def _clear_slots(slot_body, shear_body, i):
+    for k in range(slot_body.shape[1]):
+        if slot_body[i, k] >= 0:
+            slot_body[i, k] = -1
+            shear_body[i, k, 0] = 0.0
+            shear_body[i, k, 1] = 0.0
+            shear_body[i, k, 2] = 0.0
+
+
+@nb.njit(cache=True)
+def bodies_forces(grains, bodies, centers, rotations, slot_body, shear_body, law, history, dt,
+                  load, reaction):
+    """Add the contact forces between the grains and M rigid boxes at ``centers`` (M, 3, m) and
+    ``rotations`` (M, 3, 3), moving as ``bodies`` (:class:`BoxBodies`) says.
+
+    Each contact is the eq. 3.6 law (``law``, ``history``, ``dt`` as
+    :func:`sandfish.dem.contact.contact_force`) at the closest point q of the box surface, with
+    the box surface velocity v + omega x (q - c). ``slot_body`` (N, K) holds the box index of
+    each of a grain's K history slots (-1: free) and ``shear_body`` (N, K, 3) their tangential
+    displacements (m). ``load[b]`` gets the force (N, world, ``load[b, :3]``) and the torque
+    about the box centre (N m, ``load[b, 3:]``) the grains exert on box ``b``; the grains get
+    exactly minus that force (their torque from the tangential part, as on the rod), summed
+    into ``reaction`` (3,) as well, so that ``load[:, :3].sum(0) + reaction`` is the momentum
+    balance to round-off. Serial, in grain then box order: deterministic.
+    """
+    m = centers.shape[0]
+    n = grains.pos.shape[0]
+    if m == 0:
+        return
+    pos, vel, omg, rad = grains.pos, grains.vel, grains.omg, grains.rad
+    frc, trq = grains.frc, grains.trq
+    half, bound = bodies.half_extents, bodies.bounding_radius
+    v_b, w_b = bodies.velocity, bodies.omega
+    n_slots = slot_body.shape[1]
+    # one box around every box's bounding sphere: grains outside touch none
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for a in range(3):
+        lo[a] = np.inf
+        hi[a] = -np.inf
+        for b in range(m):
+            lo[a] = min(lo[a], centers[b, a] - bound[b])
+            hi[a] = max(hi[a], centers[b, a] + bound[b])
+    for i in range(n):
+        ri = rad[i]
+        if (pos[i, 0] + ri < lo[0] or pos[i, 0] - ri > hi[0] or pos[i, 1] + ri < lo[1]
+                or pos[i, 1] - ri > hi[1] or pos[i, 2] + ri < lo[2] or pos[i, 2] - ri > hi[2]):
+            _clear_slots(slot_body, shear_body, i)
+            continue
+        seen = 0
+        for b in range(m):
+            dx = pos[i, 0] - centers[b, 0]
+            dy = pos[i, 1] - centers[b, 1]
+            dz = pos[i, 2] - centers[b, 2]
+            lim = bound[b] + ri
+            if dx * dx + dy * dy + dz * dz >= lim * lim:
+                continue
+            rot = rotations[b]
+            px = rot[0, 0] * dx + rot[1, 0] * dy + rot[2, 0] * dz
+            py = rot[0, 1] * dx + rot[1, 1] * dy + rot[2, 1] * dz
+            pz = rot[0, 2] * dx + rot[1, 2] * dy + rot[2, 2] * dz
+            qx, qy, qz, inside, _ = closest_on_intruder(SHAPE_BOX, half[b], px, py, pz)
+            lx = px - qx
+            ly = py - qy
+            lz = pz - qz
+            dist = math.sqrt(lx * lx + ly * ly + lz * lz)
+            if inside:
+                delta = ri + dist
+                if dist > 0.0:
+                    lx = -lx / dist
+                    ly = -ly / dist
+                    lz = -lz / dist
+                else:
+                    lx = 1.0
+                    ly = 0.0
+                    lz = 0.0
+            else:
+                delta = ri - dist
+                if delta <= 0.0:
+                    continue
+                lx /= dist
+                ly /= dist
+                lz /= dist
+            nx = rot[0, 0] * lx + rot[0, 1] * ly + rot[0, 2] * lz
+            ny = rot[1, 0] * lx + rot[1, 1] * ly + rot[1, 2] * lz
+            nz = rot[2, 0] * lx + rot[2, 1] * ly + rot[2, 2] * lz
+            # contact point on the box surface, from the box centre (world)
+            rx = rot[0, 0] * qx + rot[0, 1] * qy + rot[0, 2] * qz
+            ry = rot[1, 0] * qx + rot[1, 1] * qy + rot[1, 2] * qz
+            rz = rot[2, 0] * qx + rot[2, 1] * qy + rot[2, 2] * qz
+            usx = v_b[b, 0] + w_b[b, 1] * rz - w_b[b, 2] * ry
+            usy = v_b[b, 1] + w_b[b, 2] * rx - w_b[b, 0] * rz
+            usz = v_b[b, 2] + w_b[b, 0] * ry - w_b[b, 1] * rx
+            k_slot = -1
+            for k in range(n_slots):
+                if slot_body[i, k] == b:
+                    k_slot = k
+                    break
+            if k_slot < 0:
+                for k in range(n_slots):
+                    if slot_body[i, k] < 0 and not (seen >> k) & 1:
+                        k_slot = k
+                        break
+            sx0 = 0.0
+            sy0 = 0.0
+            sz0 = 0.0
+            if k_slot >= 0:
+                sx0 = shear_body[i, k_slot, 0]
+                sy0 = shear_body[i, k_slot, 1]
+                sz0 = shear_body[i, k_slot, 2]
+            wx = ri * omg[i, 0]
+            wy = ri * omg[i, 1]
+            wz = ri * omg[i, 2]
+            vrx = vel[i, 0] - usx - (wy * nz - wz * ny)
+            vry = vel[i, 1] - usy - (wz * nx - wx * nz)
+            vrz = vel[i, 2] - usz - (wx * ny - wy * nx)
+            hit, fx, fy, fz, cx, cy, cz, sx, sy, sz = contact_force(
+                nx, ny, nz, delta, vrx, vry, vrz, law, history, dt, sx0, sy0, sz0)
+            if k_slot >= 0:
+                if hit:
+                    slot_body[i, k_slot] = b
+                    shear_body[i, k_slot, 0] = sx
+                    shear_body[i, k_slot, 1] = sy
+                    shear_body[i, k_slot, 2] = sz
+                    seen |= 1 << k_slot
+            if not hit:
+                continue
+            frc[i, 0] += fx
+            frc[i, 1] += fy
+            frc[i, 2] += fz
+            trq[i, 0] -= ri * cx
+            trq[i, 1] -= ri * cy
+            trq[i, 2] -= ri * cz
+            reaction[0] += fx
+            reaction[1] += fy
+            reaction[2] += fz
+            load[b, 0] -= fx
+            load[b, 1] -= fy
+            load[b, 2] -= fz
+            load[b, 3] -= ry * fz - rz * fy
+            load[b, 4] -= rz * fx - rx * fz
+            load[b, 5] -= rx * fy - ry * fx
+        for k in range(n_slots):
+            if not (seen >> k) & 1 and slot_body[i, k] >= 0:
+                slot_body[i, k] = -1
+                shear_body[i, k, 0] = 0.0
+                shear_body[i, k, 1] = 0.0
+                shear_body[i, k, 2] = 0.0
+
+
+@nb.njit(cache=True)
+def bodies_overlap_mask(pos, rad, bodies):
+    """True for every grain (centres ``pos``, radii ``rad``, m) touching or inside any box of
+    ``bodies`` (:class:`BoxBodies`, at their ``center`` and ``rotation``)."""
+    n = pos.shape[0]
+    out = np.zeros(n, np.bool_)
+    for b in range(bodies.center.shape[0]):
+        rot = bodies.rotation[b]
+        for i in range(n):
+            if out[i]:
+                continue
+            d = pos[i] - bodies.center[b]
+            if d[0] ** 2 + d[1] ** 2 + d[2] ** 2 >= (bodies.bounding_radius[b] + rad[i]) ** 2:
+                continue
+            p = rot.T @ d
+            qx, qy, qz, inside, _ = closest_on_intruder(SHAPE_BOX, bodies.half_extents[b], p[0],
+                                                        p[1], p[2])
+            dist = math.sqrt((p[0] - qx) ** 2 + (p[1] - qy) ** 2 + (p[2] - qz) ** 2)
+            out[i] = inside or dist < rad[i]
     return out
