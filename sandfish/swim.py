@@ -31,7 +31,8 @@ from sandfish.measurement import Samples, SwimResult, measure, midline_fit
 from sandfish.scenario import Scenario, mean_axis_angle, place_on_wave, resolve_stepper
 from sandfish.stepper import ImplicitStepper, SimulationError, check_warnings
 
-__all__ = ["SwimResult", "Scenario", "simulate", "simulate_inertia_free", "BODIES"]
+__all__ = ["SwimResult", "Scenario", "simulate", "simulate_inertia_free", "BODIES", "bare_body",
+           "servo_targets", "PoseRecorder"]
 
 BODIES = ("sandfish", "robot")
 
@@ -56,6 +57,54 @@ def _model_kwargs(scenario: Scenario) -> dict:
     if scenario.body == "sandfish":
         kw["shape"] = scenario.shape
     return kw
+
+
+def bare_body(scenario: Scenario):
+    """The scenario's body as MuJoCo sees it without any granular force (planar root, servos):
+    for a force computed elsewhere and applied as ``xfrc_applied`` (:mod:`sandfish.dem.coupled`)."""
+    return models.build_model(scenario.body, **_model_kwargs(scenario))
+
+
+def servo_targets(scenario: Scenario, t) -> np.ndarray:
+    """The servo commands at time(s) ``t`` (s), shape ``t.shape + (N-1,)``: the gait's angles
+    with the rate feed-forward :class:`_Drive` uses (beta + (kv/kp) beta', rad)."""
+    lead = float(scenario.spec.servo.kv) / float(scenario.spec.servo.kp)
+    return scenario.wave.angles(t) + lead * scenario.wave.rates(t)
+
+
+class PoseRecorder:
+    """Samples a run's poses as :func:`simulate` measures them (:class:`Samples`, in the
+    swimming plane's frame): ``record(data)`` after each interval, ``samples()`` at the end."""
+
+    def __init__(self, model, scenario: Scenario):
+        self.model = model
+        self.scenario = scenario
+        pitch = math.radians(scenario.dive_angle_deg)
+        # world -> swimming-plane coordinates (the plane is pitched head-down by the dive angle)
+        self.plane = np.array([[math.cos(pitch), 0.0, -math.sin(pitch)], [0.0, 1.0, 0.0],
+                               [math.sin(pitch), 0.0, math.cos(pitch)]])
+        n = scenario.n_segments
+        self.hinge_q = np.array([model.jnt_qposadr[model.joint(f"joint_{i}").id]
+                                 for i in range(n - 1)])
+        self.yaw_q = model.jnt_qposadr[model.joint("root_yaw").id]
+        self.root_body = model.body("segment_0").id
+        self.head_half = 0.5 * float(scenario.spec.segment_lengths[0])
+        self.rec = {k: [] for k in ("time", "com", "head_yaw", "joint_angles", "commanded",
+                                    "snout")}
+
+    def record(self, data) -> None:
+        model, rec, plane, root_body = self.model, self.rec, self.plane, self.root_body
+        mujoco.mj_forward(model, data)
+        rec["time"].append(data.time)
+        rec["com"].append(plane @ data.subtree_com[root_body])
+        rec["head_yaw"].append(data.qpos[self.yaw_q])
+        rec["joint_angles"].append(data.qpos[self.hinge_q].copy())
+        rec["commanded"].append(self.scenario.wave.angles(data.time))
+        x_axis = data.xmat[root_body].reshape(3, 3)[:, 0]
+        rec["snout"].append((plane @ (data.xpos[root_body] + self.head_half * x_axis))[:2])
+
+    def samples(self) -> Samples:
+        return Samples(**{key: np.array(value) for key, value in self.rec.items()})
 
 
 class _Drive:
@@ -161,37 +210,17 @@ def simulate(*args, **kwargs) -> SwimResult:
     kind = resolve_stepper(sc.stepper)
     drive = _Drive(sc, kind)
     model, data = drive.model, drive.data
-    pitch = math.radians(sc.dive_angle_deg)
-    # world -> swimming-plane coordinates (the plane is pitched head-down by the dive angle)
-    plane = np.array([[math.cos(pitch), 0.0, -math.sin(pitch)], [0.0, 1.0, 0.0],
-                      [math.sin(pitch), 0.0, math.cos(pitch)]])
-    n = sc.n_segments
-    hinge_q = np.array([model.jnt_qposadr[model.joint(f"joint_{i}").id] for i in range(n - 1)])
-    yaw_q = model.jnt_qposadr[model.joint("root_yaw").id]
+    recorder = PoseRecorder(model, sc)
     place_on_wave(model, data, sc.wave, sc.spec.segment_lengths)
 
     n_samples = sc.n_samples
     sample_dt = sc.duration / n_samples
-    root_body = model.body("segment_0").id
-    head_half = 0.5 * float(sc.spec.segment_lengths[0])
-    rec = {k: [] for k in ("time", "com", "head_yaw", "joint_angles", "commanded", "snout")}
-
-    def record():
-        mujoco.mj_forward(model, data)
-        rec["time"].append(data.time)
-        rec["com"].append(plane @ data.subtree_com[root_body])
-        rec["head_yaw"].append(data.qpos[yaw_q])
-        rec["joint_angles"].append(data.qpos[hinge_q].copy())
-        rec["commanded"].append(sc.wave.angles(data.time))
-        x_axis = data.xmat[root_body].reshape(3, 3)[:, 0]
-        rec["snout"].append((plane @ (data.xpos[root_body] + head_half * x_axis))[:2])
-
-    record()
+    recorder.record(data)
     for k in range(1, n_samples + 1):
         drive.advance(k * sample_dt - data.time)
-        record()
+        recorder.record(data)
     wall = _time.perf_counter() - t_wall
-    samples = Samples(**{key: np.array(value) for key, value in rec.items()})
+    samples = recorder.samples()
     method = "mj_step" if kind == "mj_step" else "mujoco"
     return measure(samples, sc, transient_cycles=sc.transient_cycles, wall_time_s=wall,
                    steps=drive.steps_taken, method=method)

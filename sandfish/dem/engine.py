@@ -228,11 +228,12 @@ class DemSystem:
             return np.zeros(self.n, bool)
         return intruder_overlap_mask(self.pos, self.rad, rod)
 
-    def set_bodies(self, center, rotation, half_extents, velocity, omega) -> None:
+    def set_bodies(self, center, rotation, half_extents, velocity, omega, shape=None) -> None:
         """Place M rigid boxes (a body's segments) at their current poses and velocities, for
         the next :meth:`step` (they move kinematically over it: see
         :class:`sandfish.dem.intruders.BoxBodies` for the arrays, world frame, SI). The grains'
-        contact history on box ``b`` is kept while the number of boxes stays the same."""
+        contact history on box ``b`` is kept while the number of boxes stays the same.
+        ``shape``: (M,) ``SHAPE_BOX`` (default) or ``SHAPE_CYLINDER`` per body."""
         center = np.ascontiguousarray(center, dtype=float).reshape(-1, 3)
         m = center.shape[0]
         rotation = np.ascontiguousarray(rotation, dtype=float).reshape(m, 3, 3)
@@ -245,11 +246,16 @@ class DemSystem:
                           ("omega", omega)):
             if not np.all(np.isfinite(arr)):
                 raise ValueError(f"{name} of the bodies must be finite, got {arr!r}")
+        shape = (np.full(m, SHAPE_BOX, np.int64) if shape is None
+                 else np.ascontiguousarray(shape, dtype=np.int64).reshape(m))
+        if not np.all((shape == SHAPE_BOX) | (shape == SHAPE_CYLINDER)):
+            raise ValueError(f"shape must hold {SHAPE_BOX} (box) or {SHAPE_CYLINDER} "
+                             f"(cylinder), got {shape!r}")
         if m != self.bodies.center.shape[0]:
             self.slot_body[:] = -1
             self.shear_body[:] = 0.0
         self.bodies = BoxBodies(center, rotation, half, np.linalg.norm(half, axis=1), velocity,
-                                omega)
+                                omega, shape)
         self._forces_valid = False
 
     def overlaps_bodies(self) -> np.ndarray:

@@ -231,7 +231,8 @@ BODY_SLOTS = 4
 
 
 class BoxBodies(NamedTuple):
-    """M rigid oriented boxes moved kinematically during a DEM step loop (a body's segments).
+    """M rigid oriented boxes (or cylinders) moved kinematically during a DEM step loop (a
+    body's segments and the knuckles that close the gaps at its joints).
 
     Over the loop each box translates at its constant ``velocity`` and turns at its constant
     ``omega`` about its centre; a grain in contact sees the surface velocity v + omega x r at
@@ -244,6 +245,8 @@ class BoxBodies(NamedTuple):
       bounding_radius: (M,) radius of the sphere about the centre holding the box, m.
       velocity: (M, 3) translational velocity of the centre, m/s, world frame.
       omega: (M, 3) angular velocity, rad/s, world frame.
+      shape: (M,) :data:`SHAPE_BOX` or :data:`SHAPE_CYLINDER` (axis along the local x, radius
+        ``half_extents[:, 1]``), int64.
     """
 
     center: np.ndarray
@@ -252,12 +255,13 @@ class BoxBodies(NamedTuple):
     bounding_radius: np.ndarray
     velocity: np.ndarray
     omega: np.ndarray
+    shape: np.ndarray
 
 
 def no_bodies() -> BoxBodies:
     """The empty :class:`BoxBodies` (M = 0)."""
     return BoxBodies(np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros(0),
-                     np.zeros((0, 3)), np.zeros((0, 3)))
+                     np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, np.int64))
 
 
 @nb.njit(cache=True)
@@ -363,7 +367,7 @@ def bodies_forces(grains, bodies, centers, rotations, slot_body, shear_body, law
             px = rot[0, 0] * dx + rot[1, 0] * dy + rot[2, 0] * dz
             py = rot[0, 1] * dx + rot[1, 1] * dy + rot[2, 1] * dz
             pz = rot[0, 2] * dx + rot[1, 2] * dy + rot[2, 2] * dz
-            qx, qy, qz, inside, _ = closest_on_intruder(SHAPE_BOX, half[b], px, py, pz)
+            qx, qy, qz, inside, _ = closest_on_intruder(bodies.shape[b], half[b], px, py, pz)
             lx = px - qx
             ly = py - qy
             lz = pz - qz
@@ -467,8 +471,8 @@ def bodies_overlap_mask(pos, rad, bodies):
             if d[0] ** 2 + d[1] ** 2 + d[2] ** 2 >= (bodies.bounding_radius[b] + rad[i]) ** 2:
                 continue
             p = rot.T @ d
-            qx, qy, qz, inside, _ = closest_on_intruder(SHAPE_BOX, bodies.half_extents[b], p[0],
-                                                        p[1], p[2])
+            qx, qy, qz, inside, _ = closest_on_intruder(bodies.shape[b], bodies.half_extents[b],
+                                                        p[0], p[1], p[2])
             dist = math.sqrt((p[0] - qx) ** 2 + (p[1] - qy) ** 2 + (p[2] - qz) ** 2)
             out[i] = inside or dist < rad[i]
     return out

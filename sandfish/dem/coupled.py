@@ -1,0 +1,647 @@
+"""A MuJoCo body swimming inside the DEM bed: the paper's numerical model (section 4.1, figure 3).
+
+The segments of the body (the box geoms ``segment_i`` of :mod:`sandfish.models`) are rigid
+intruders of the DEM (:class:`sandfish.dem.intruders.BoxBodies`), and so is a vertical
+cylinder at each joint (the "knuckle": radius the narrower segment's half width, height its
+height, centred on the hinge axis, moving with the segment behind the joint). Without the
+knuckles the wedge that opens between two boxes on the outer side of a bent joint fills with
+grains that are then crushed as the joint straightens (measured on the tiny robot bed: 2.2 mm
+overlaps, +-83 N between segments 0 and 1 after 0.125 s); the robot's lycra skin and the
+animal's body have no such gap. Each grain touching a segment
+feels the eq. 3.6 normal law with the grains' k and G_n and Coulomb friction mu_bp (table S1:
+0.27 for the sandfish, section 4.1; 0.27 also in the 6 mm plastic column of table S1, the
+robot's lycra skin, section 4.2), the tangential law being the grains' own
+(:mod:`sandfish.dem.contact`). The coupling is staggered, one exchange every
+``exchange_interval`` seconds of simulated time:
+
+1. MuJoCo's pose of every segment (its geom centre and axes) and its velocity (linear at the
+   centre and angular, ``mj_objectVelocity``) go to the DEM;
+2. the DEM advances ``exchange_interval / dem_dt`` steps with every segment moving rigidly at
+   that velocity (surface velocity v + omega x r at each contact) and returns each segment's
+   net force and torque from its grain contacts, averaged over the steps;
+3. those enter MuJoCo as ``xfrc_applied`` on the segment's body (the torque moved from the geom
+   centre to the body's centre of mass) and MuJoCo advances the same interval with plain
+   ``mj_step`` (the models' ``implicitfast`` integrator handles the servos' damping) in
+   substeps of at most ``mujoco_dt``, the servos following the gait
+   (:func:`sandfish.swim.servo_targets`). The project's implicit step
+   (:mod:`sandfish.stepper`) is not used: it exists to integrate the stiff RFT force
+   implicitly, and here the granular force is the DEM's, held constant over the exchange.
+
+The body is held in its horizontal plane by its planar root (slides x, y, hinge z): the DEM's
+vertical force and its torques about horizontal axes are taken by that constraint. What the
+body gets equals minus what its segments put on the grains at every exchange (the momentum
+residual, N, is recorded).
+
+Insertion (as the rod drag, :mod:`sandfish.dem.rod_drag`): the bed is poured and settled
+(:func:`sandfish.dem.bed.pour_bed`, the medium's packing), the body is placed in the gait's
+t = 0 shape (:func:`sandfish.scenario.place_on_wave`) at the scenario's depth, the grains it
+overlaps are removed, the bed re-settles around the body held still for :data:`RELAX_TIME`,
+the packing fraction in a shell of two mean grain diameters around the body is measured, then
+the gait starts.
+
+Frames: MuJoCo's world frame (body mid-plane at z = 0, swimming along +x) is the DEM's shifted
+by ``offset`` (DEM = MuJoCo + offset); SI units.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from scipy.spatial import cKDTree
+from tqdm import tqdm
+
+from sandfish.dem.bed import PACKINGS, Bed, grains_for, pour_bed
+from sandfish.dem.engine import DemSystem
+from sandfish.dem.intruders import SHAPE_BOX, SHAPE_CYLINDER, closest_on_intruder
+from sandfish.dem.presets import get_preset
+from sandfish.io import atomic_path
+from sandfish.measurement import SwimResult, measure
+from sandfish.scenario import Scenario, place_on_wave
+from sandfish.swim import PoseRecorder, bare_body, servo_targets
+
+__all__ = ["BedSize", "MODES", "RELAX_TIME", "CouplingNumerics", "Coupling", "BedPlan",
+           "plan_bed", "segment_geoms", "insert_body", "packing_near_bodies", "DemSwim",
+           "swim_dem", "mode_table"]
+
+RELAX_TIME = 0.01  # s, bed re-settling around the body held still (the rod drag's 10 ms)
+
+
+@dataclasses.dataclass(frozen=True)
+class BedSize:
+    """How big a bed a mode pours around a body (m).
+
+    Either clearances around the gait's t = 0 shape (``ahead`` of the snout: room to swim;
+    ``behind`` the tail; ``side`` beyond the lateral extent; ``floor`` below the body's bottom)
+    with the depth the tiny bed can afford (``cover`` of grains above the body's top, used when
+    no depth is given), or a fixed ``container`` (x, y, fill height) with the body centred in
+    it at the scenario's depth.
+    """
+
+    ahead: float = 0.0
+    behind: float = 0.0
+    side: float = 0.0
+    floor: float = 0.0
+    cover: float | None = None
+    container: tuple[float, float, float] | None = None
+
+
+# Ref: section 3 (the sandfish's container: a granular volume 25 x 24 x 17 cm) and table S1
+# (the robot's 6 mm plastic: 188 x 62 x 24 PD, PD = 5.87 mm). "tiny" is for tests (a thin
+# cover of two grain diameters above and below the body: the depth is chosen to fit, not the
+# model's burial depth), "user" for a laptop (the model's burial depth), "paper" for a cluster.
+_PD_6MM = 5.87e-3
+MODES: dict[str, dict[str, BedSize]] = {
+    "tiny": {"sandfish": BedSize(ahead=0.02, behind=0.007, side=0.007, floor=0.007,
+                                 cover=0.007),
+             "robot": BedSize(ahead=0.03, behind=0.012, side=0.012, floor=0.012, cover=0.012)},
+    "user": {"sandfish": BedSize(ahead=0.06, behind=0.02, side=0.03, floor=0.03),
+             "robot": BedSize(ahead=0.15, behind=0.05, side=0.08, floor=0.05)},
+    "paper": {"sandfish": BedSize(container=(0.25, 0.24, 0.17)),
+              "robot": BedSize(container=(188 * _PD_6MM, 62 * _PD_6MM, 24 * _PD_6MM))},
+}
+
+# medium -> (DEM preset, packing)
+_MEDIUM_BED = {"glass-3mm-lp": ("glass-3mm", "lp"), "glass-3mm-cp": ("glass-3mm", "cp"),
+               "plastic-6mm": ("plastic-6mm", "lp")}
+
+
+@dataclasses.dataclass(frozen=True)
+class CouplingNumerics:
+    """Time steps of the coupling (s). ``dem_dt`` None: the preset's; ``mujoco_dt`` None: the
+    scenario's ``dt``; ``exchange_interval`` None: ten DEM steps. The exchange interval must be a
+    whole number of DEM steps; MuJoCo takes ceil(interval / mujoco_dt) equal substeps of it."""
+
+    dem_dt: float | None = None
+    mujoco_dt: float | None = None
+    exchange_interval: float | None = None
+
+    def resolve(self, preset_dt: float, scenario_dt: float) -> tuple[float, int, int]:
+        """(dem_dt, DEM steps per exchange, MuJoCo substeps per exchange)."""
+        dem_dt = float(preset_dt if self.dem_dt is None else self.dem_dt)
+        if not (0.0 < dem_dt <= 1e-3):
+            raise ValueError(f"dem_dt must lie in (0, 1e-3] s, got {self.dem_dt!r}")
+        mj_dt = float(scenario_dt if self.mujoco_dt is None else self.mujoco_dt)
+        if not (0.0 < mj_dt <= 1e-3):
+            raise ValueError(f"mujoco_dt must lie in (0, 1e-3] s, got {self.mujoco_dt!r}")
+        interval = 10 * dem_dt if self.exchange_interval is None else float(
+            self.exchange_interval)
+        n_dem = round(interval / dem_dt)
+        if not (1 <= n_dem <= 100_000 and abs(n_dem * dem_dt - interval) <= 1e-9 * interval):
+            raise ValueError(f"exchange_interval must be a whole number (1 to 1e5) of dem_dt = "
+                             f"{dem_dt:g} s, got {self.exchange_interval!r}")
+        n_mj = max(1, math.ceil(interval / mj_dt - 1e-9))
+        return dem_dt, n_dem, n_mj
+
+
+def segment_geoms(model) -> np.ndarray:
+    """Ids of the box geoms ``segment_0 ... segment_{N-1}`` (head first) of a body model."""
+    ids = []
+    while True:
+        gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"segment_{len(ids)}")
+        if gid < 0:
+            break
+        if model.geom_type[gid] != mujoco.mjtGeom.mjGEOM_BOX:
+            raise ValueError(f"geom segment_{len(ids)} must be a box, got type "
+                             f"{model.geom_type[gid]}")
+        ids.append(gid)
+    if not ids:
+        raise ValueError("the model has no geom named segment_0")
+    return np.array(ids)
+
+
+class Coupling:
+    """One MuJoCo model and one :class:`DemSystem`, exchanged every interval (module docstring).
+
+    Args:
+      model, data: MuJoCo model and data (its box geoms ``geoms`` are the DEM's intruders).
+      system: the DEM (its ``dt`` is the DEM step).
+      geoms: geom ids of the segments, head first.
+      offset: (3,) DEM position of MuJoCo's origin, m.
+      dem_steps, mujoco_substeps: per exchange.
+      knuckles: close the joints' gaps with cylinders (module docstring); needs the hinges
+        ``joint_i`` between segments i and i + 1.
+
+    The DEM's bodies are the M segment boxes, then the M - 1 knuckles; ``owner[k]`` is the
+    index of the segment that carries DEM body ``k``.
+    """
+
+    def __init__(self, model, data, system: DemSystem, geoms, offset, dem_steps: int,
+                 mujoco_substeps: int, knuckles: bool = True):
+        self.model, self.data, self.system = model, data, system
+        self.geoms = np.asarray(geoms, dtype=int)
+        m = len(self.geoms)
+        self.bodies = model.geom_bodyid[self.geoms]
+        self.offset = np.asarray(offset, dtype=float)
+        self.dem_steps = int(dem_steps)
+        self.mujoco_substeps = int(mujoco_substeps)
+        self.interval = self.dem_steps * system.dt
+        self.model.opt.timestep = self.interval / self.mujoco_substeps
+        size = model.geom_size[self.geoms]
+        self.joints = np.array([model.joint(f"joint_{i}").id for i in range(m - 1)]
+                               if knuckles else [], dtype=int)
+        for i, jid in enumerate(self.joints):
+            if model.jnt_bodyid[jid] != self.bodies[i + 1]:
+                raise ValueError(f"joint_{i} must sit in the body of segment_{i + 1}")
+        kn = np.arange(len(self.joints))
+        knuckle_half = np.stack([np.minimum(size[kn, 2], size[kn + 1, 2]),
+                                 np.minimum(size[kn, 1], size[kn + 1, 1]),
+                                 np.minimum(size[kn, 1], size[kn + 1, 1])], axis=1
+                                ).reshape(-1, 3)
+        self.half = np.concatenate([size, knuckle_half])
+        self.shape = np.array([SHAPE_BOX] * m + [SHAPE_CYLINDER] * len(self.joints), np.int64)
+        self.owner = np.concatenate([np.arange(m), kn + 1]).astype(int)
+        self.exchanges = 0
+        self.momentum_residual = 0.0  # N, largest |sum of body forces + grains' reaction|
+        self.load = np.zeros((m, 6))
+        self._centers = np.zeros((len(self.owner), 3))
+
+    def segment_state(self) -> tuple[np.ndarray, ...]:
+        """Centres (DEM frame), rotations, linear and angular velocities (world) of the DEM's
+        bodies now (segments, then knuckles; MuJoCo's kinematics must be current)."""
+        d = self.data
+        m = len(self.geoms)
+        centers = d.geom_xpos[self.geoms].copy()
+        rotations = d.geom_xmat[self.geoms].reshape(-1, 3, 3).copy()
+        vel = np.zeros((m, 3))
+        omg = np.zeros((m, 3))
+        res = np.zeros(6)
+        for k, gid in enumerate(self.geoms):
+            mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_GEOM, int(gid), res, 0)
+            omg[k] = res[:3]
+            vel[k] = res[3:]
+        if len(self.joints):
+            own = self.owner[m:]
+            anchor = d.xanchor[self.joints].copy()
+            axis = d.xaxis[self.joints]
+            seg_x = rotations[own, :, 0]
+            ey = seg_x - np.sum(seg_x * axis, axis=1)[:, None] * axis
+            ey /= np.linalg.norm(ey, axis=1)[:, None]
+            ez = np.cross(axis, ey)
+            k_rot = np.stack([axis, ey, ez], axis=2)
+            k_vel = vel[own] + np.cross(omg[own], anchor - centers[own])
+            centers = np.concatenate([centers, anchor])
+            rotations = np.concatenate([rotations, k_rot])
+            vel = np.concatenate([vel, k_vel])
+            omg = np.concatenate([omg, omg[own]])
+        return centers + self.offset, rotations, vel, omg
+
+    def place_bodies(self) -> None:
+        """Hand the current poses and velocities to the DEM."""
+        mujoco.mj_forward(self.model, self.data)
+        centers, rotations, vel, omg = self.segment_state()
+        self._centers = centers - self.offset
+        self.system.set_bodies(centers, rotations, self.half, vel, omg, self.shape)
+
+    def segment_loads(self, dem_load: np.ndarray) -> np.ndarray:
+        """Per segment (M x 6): the force (N) and the torque about the segment's geom centre
+        (N m) of its box and knuckle, from the DEM bodies' loads (torque about their centres)."""
+        m = len(self.geoms)
+        out = dem_load[:m].copy()
+        for k in range(m, len(self.owner)):
+            s = self.owner[k]
+            out[s, :3] += dem_load[k, :3]
+            out[s, 3:] += dem_load[k, 3:] + np.cross(self._centers[k] - self._centers[s],
+                                                     dem_load[k, :3])
+        return out
+
+    def apply(self, load: np.ndarray) -> None:
+        """Put the segments' loads (M x 6: force, N, torque about the geom centre, N m) into
+        ``xfrc_applied`` of their bodies (torque moved to the body's centre of mass)."""
+        d = self.data
+        d.xfrc_applied[:] = 0.0
+        arm = d.geom_xpos[self.geoms] - d.xipos[self.bodies]
+        for k, b in enumerate(self.bodies):
+            f = load[k, :3]
+            d.xfrc_applied[b, :3] += f
+            d.xfrc_applied[b, 3:] += load[k, 3:] + np.cross(arm[k], f)
+
+    def exchange(self, control: Callable[[float], np.ndarray] | None) -> np.ndarray:
+        """One exchange: DEM over the interval with the segments moving at MuJoCo's velocities,
+        their mean loads into MuJoCo, MuJoCo over the interval (``control(t)`` -> ctrl, or None
+        for the controls as they are). Returns the loads (M x 6, N and N m, world frame)."""
+        self.place_bodies()
+        self.system.step(self.dem_steps)
+        load = self.segment_loads(self.system.body_load)
+        self.apply(load)
+        # what the body gets (xfrc_applied) against what its segments put on the grains
+        residual = float(np.linalg.norm(self.data.xfrc_applied[:, :3].sum(axis=0)
+                                        + self.system.body_reaction))
+        self.momentum_residual = max(self.momentum_residual, residual)
+        for _ in range(self.mujoco_substeps):
+            if control is not None:
+                self.data.ctrl[:] = control(self.data.time)
+            mujoco.mj_step(self.model, self.data)
+        if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
+            raise FloatingPointError(f"MuJoCo state became non-finite at t = "
+                                     f"{self.data.time:.6g} s (exchange {self.exchanges})")
+        self.exchanges += 1
+        self.load = load
+        return load
+
+
+@dataclasses.dataclass(frozen=True)
+class BedPlan:
+    """Where the bed and the body go (m): the box ``footprint`` (x, y), ``fill_height``, the
+    body's mid-plane ``depth`` below the free surface, the DEM preset and packing, and the
+    grains a pour at the packing's target fraction would hold; ``behind``: clearance between
+    the x- wall and the tail; ``shape_lo``/``shape_hi``: (x, y) bounds of the body's t = 0
+    shape, MuJoCo frame."""
+
+    preset: str
+    packing: str
+    footprint: tuple[float, float]
+    fill_height: float
+    depth: float
+    grains: int
+    shape_lo: tuple[float, float]
+    shape_hi: tuple[float, float]
+    behind: float
+
+
+def _shape_extent(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, float]:
+    """(x, y) bounds of the body's footprint in the gait's t = 0 shape (MuJoCo frame, root at
+    the origin) and the largest segment half height."""
+    model = bare_body(scenario)
+    data = mujoco.MjData(model)
+    place_on_wave(model, data, scenario.wave, scenario.spec.segment_lengths)
+    mujoco.mj_forward(model, data)
+    geoms = segment_geoms(model)
+    corners = []
+    for gid in geoms:
+        rot = data.geom_xmat[gid].reshape(3, 3)
+        h = model.geom_size[gid]
+        for sx in (-1, 1):
+            for sy in (-1, 1):
+                corners.append(data.geom_xpos[gid] + rot @ (h * np.array([sx, sy, 0.0])))
+    corners = np.array(corners)[:, :2]
+    return corners.min(axis=0), corners.max(axis=0), float(model.geom_size[geoms, 2].max())
+
+
+def plan_bed(scenario: Scenario, mode: str, depth: float | None = None) -> BedPlan:
+    """The bed of ``mode`` for ``scenario`` (see :data:`MODES`); ``depth`` (m) overrides the
+    mode's (tiny: cover + half height; user and paper: the scenario's, by default the model's
+    burial depth)."""
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    if scenario.medium_name not in _MEDIUM_BED:
+        raise ValueError(f"medium must be one of {', '.join(_MEDIUM_BED)} for the DEM, got "
+                         f"{scenario.medium_name!r}")
+    preset, packing = _MEDIUM_BED[scenario.medium_name]
+    size = MODES[mode][scenario.body]
+    lo, hi, half_h = _shape_extent(scenario)
+    if depth is None:
+        depth = half_h + size.cover if size.cover is not None else scenario.depth
+    depth = float(depth)
+    if size.container is not None:
+        fx, fy, fill = size.container
+        behind = 0.25 * (fx - float(hi[0] - lo[0]))
+    else:
+        behind = size.behind
+        fx = float(hi[0] - lo[0]) + size.ahead + size.behind
+        fy = float(hi[1] - lo[1]) + 2 * size.side
+        fill = depth + half_h + size.floor
+    if not (half_h < depth < fill - half_h):
+        raise ValueError(f"depth must keep the body in the bed: {half_h:.4g} < depth < "
+                         f"{fill - half_h:.4g} m, got {depth!r}")
+    n = grains_for(get_preset(preset), (fx, fy), fill, PACKINGS[packing])
+    return BedPlan(preset, packing, (fx, fy), float(fill), depth, n, tuple(map(float, lo)),
+                   tuple(map(float, hi)), float(behind))
+
+
+def mode_table(body: str | None = None) -> list[dict]:
+    """Per mode and body (default scenarios): footprint, fill height, depth and grains."""
+    rows = []
+    for mode in MODES:
+        for b in (body,) if body else ("sandfish", "robot"):
+            p = plan_bed(Scenario(b), mode)
+            rows.append({"mode": mode, "body": b, "preset": p.preset,
+                         "footprint_m": p.footprint, "fill_height_m": p.fill_height,
+                         "depth_m": p.depth, "grains": p.grains})
+    return rows
+
+
+def packing_near_bodies(system: DemSystem, shell: float, surface_z: float,
+                        samples: int = 50_000, seed: int = 0) -> float:
+    """Volume fraction of grains in the shell of thickness ``shell`` (m) around the bodies of
+    ``system.bodies`` (outside every one, within ``shell`` of one, below the free surface
+    ``surface_z``, m), by Monte Carlo. Within a grain diameter of a flat wall a packing is
+    looser than in the bulk (one layer touches it), so this is below the bulk fraction."""
+    bodies = system.bodies
+    lo = (bodies.center - bodies.bounding_radius[:, None]).min(axis=0) - shell
+    hi = (bodies.center + bodies.bounding_radius[:, None]).max(axis=0) + shell
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(lo, hi, size=(samples, 3))
+    near = np.zeros(len(pts), bool)
+    inside_any = np.zeros(len(pts), bool)
+    for b in range(bodies.center.shape[0]):
+        local = (pts - bodies.center[b]) @ bodies.rotation[b]
+        for i, p in enumerate(local):
+            qx, qy, qz, inside, _ = closest_on_intruder(int(bodies.shape[b]),
+                                                        bodies.half_extents[b], p[0], p[1],
+                                                        p[2])
+            if inside:
+                inside_any[i] = True
+            elif (p[0] - qx) ** 2 + (p[1] - qy) ** 2 + (p[2] - qz) ** 2 < shell * shell:
+                near[i] = True
+    keep = near & ~inside_any & (pts[:, 2] < surface_z)
+    keep &= np.all((pts > np.asarray(system.box.lo)) & (pts < np.asarray(system.box.hi)),
+                   axis=1)
+    pts = pts[keep]
+    if len(pts) == 0:
+        raise ValueError("no sample points in the shell around the body")
+    tree = cKDTree(system.pos)
+    dist, idx = tree.query(pts, k=4, distance_upper_bound=2.0 * float(system.rad.max()))
+    ok = np.isfinite(dist)
+    safe = np.where(ok, idx, 0)
+    return float(np.any(ok & (dist < system.rad[safe]), axis=1).mean())
+
+
+def insert_body(bed: Bed, model, data, plan: BedPlan, dem_dt: float | None = None
+                ) -> tuple[DemSystem, np.ndarray]:
+    """A copy of ``bed`` with the body (its current MuJoCo pose, at rest) placed at
+    ``plan.depth``. Returns (the copy, offset: DEM position of MuJoCo's origin, m): the tail
+    ``plan.behind`` from the x- wall, the shape centred in y."""
+    system: DemSystem = copy.deepcopy(bed.system)
+    if dem_dt is not None:
+        if not (0.0 < dem_dt <= 1e-3):
+            raise ValueError(f"dem_dt must lie in (0, 1e-3] s, got {dem_dt!r}")
+        system.dt = float(dem_dt)
+    lo, hi = np.asarray(plan.shape_lo), np.asarray(plan.shape_hi)
+    offset = np.array([plan.behind - lo[0], 0.5 * plan.footprint[1] - 0.5 * (lo[1] + hi[1]),
+                       bed.surface_z - plan.depth])
+    return system, offset
+
+
+class DemSwim:
+    """A scenario swum in the DEM, stepwise and resumable (see :func:`swim_dem`)."""
+
+    def __init__(self, scenario: Scenario, mode: str = "tiny", *, depth: float | None = None,
+                 numerics: CouplingNumerics = CouplingNumerics(), out: str | os.PathLike | None
+                 = None, still: bool = False, progress: bool = False, resume: bool = True):
+        self.plan = plan_bed(scenario, mode, depth)
+        # the scenario at the depth the body swims at (the RFT twin runs at the same depth)
+        self.scenario = scenario.replace(depth=self.plan.depth)
+        self.mode = mode
+        self.still = bool(still)
+        self.progress = progress
+        self.out = None if out is None else Path(out)
+        sc = self.scenario
+        preset = get_preset(self.plan.preset)
+        self.dem_dt, self.dem_steps, self.mj_substeps = numerics.resolve(preset.dt, sc.dt)
+        self.numerics = numerics
+        self.model = bare_body(sc)
+        self.data = mujoco.MjData(self.model)
+        self.geoms = segment_geoms(self.model)
+        self.recorder = PoseRecorder(self.model, sc)
+        self.records = {k: [] for k in ("time", "psi", "depth", "velocity", "force")}
+        self.t_wall0 = time.perf_counter()
+        self.wall_before = 0.0
+        self.sample = 0
+        self.ctrl_hold = sc.wave.angles(np.asarray(0.0)) if still else None
+        self.actuators = np.array([self.model.actuator(f"motor_{i}").id
+                                   for i in range(len(self.geoms) - 1)])
+        if resume and self.out is not None and (self.out / "run.npz").exists():
+            self._load()
+            return
+        bed = self._bed(resume)
+        place_on_wave(self.model, self.data, sc.wave, sc.spec.segment_lengths)
+        # the body held still while the bed re-settles: shape of t = 0, no velocities
+        self.data.qvel[:] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        system, offset = insert_body(bed, self.model, self.data, self.plan, self.dem_dt)
+        self.surface_z = bed.surface_z
+        self.coupling = Coupling(self.model, self.data, system, self.geoms, offset,
+                                 self.dem_steps, self.mj_substeps)
+        self.coupling.place_bodies()  # at rest: qvel is zero
+        self.removed = int(system.overlaps_bodies().sum())
+        system.remove_particles(system.overlaps_bodies())
+        self.coupling.place_bodies()
+        system.step(int(round(RELAX_TIME / system.dt)))
+        self.packing_near_body = packing_near_bodies(
+            system, 2.0 * preset.grains.mean_diameter, bed.surface_z, seed=sc.seed)
+        self.bed_volume_fraction = bed.volume_fraction
+        # the gait starts from the t = 0 shape with its rates (as sandfish.swim.simulate)
+        place_on_wave(self.model, self.data, sc.wave, sc.spec.segment_lengths)
+        if still:
+            self.data.qvel[:] = 0.0
+        self.data.ctrl[:] = self._control(0.0)
+        self.recorder.record(self.data)
+
+    # --- pieces -------------------------------------------------------------------------------
+    def _bed(self, resume: bool) -> Bed:
+        p = self.plan
+        bed_path = None if self.out is None else self.out / "bed.npz"
+        if resume and bed_path is not None and bed_path.exists():
+            system, m = DemSystem.load(bed_path)
+            return Bed(system, str(m["packing"]), float(m["volume_fraction"]),
+                       float(m["surface_z"]), float(m["settle_time"]))
+        bed = pour_bed(p.preset, p.footprint, p.fill_height, p.packing, seed=self.scenario.seed,
+                       progress=self.progress)
+        if bed_path is not None:
+            bed.system.save(bed_path, packing=bed.packing, volume_fraction=bed.volume_fraction,
+                            surface_z=bed.surface_z, settle_time=bed.settle_time)
+        return bed
+
+    def _control(self, t: float) -> np.ndarray:
+        ctrl = np.zeros(self.model.nu)
+        ctrl[self.actuators] = self.ctrl_hold if self.still else servo_targets(self.scenario,
+                                                                     np.asarray(t))
+        return ctrl
+
+    @property
+    def system(self) -> DemSystem:
+        return self.coupling.system
+
+    @property
+    def n_samples(self) -> int:
+        return self.scenario.n_samples
+
+    def _record_segments(self, load: np.ndarray, state) -> None:
+        m = len(self.geoms)
+        centers, rotations, vel = state[0][:m], state[1][:m], state[2][:m]
+        axis = rotations[:, :, 0]
+        vh = vel[:, :2]
+        speed = np.linalg.norm(vh, axis=1)
+        cos_psi = np.abs(np.sum(vh * axis[:, :2], axis=1)) / np.maximum(
+            speed * np.linalg.norm(axis[:, :2], axis=1), 1e-300)
+        psi = np.where(speed > 0.0, np.arccos(np.clip(cos_psi, 0.0, 1.0)), np.nan)
+        self.records["time"].append(self.data.time)
+        self.records["psi"].append(psi)
+        self.records["depth"].append(self.surface_z - centers[:, 2])
+        self.records["velocity"].append(vel)
+        self.records["force"].append(load[:, :3].copy())
+
+    def run(self, stop_after: int | None = None, checkpoint_every: int = 1) -> bool:
+        """Advance sample by sample to the end (or ``stop_after`` samples in all, to test a
+        resume); checkpoint every ``checkpoint_every`` samples into ``out``. Returns True when
+        the run is complete."""
+        sc = self.scenario
+        sample_dt = sc.duration / self.n_samples
+        end = self.n_samples if stop_after is None else min(self.n_samples, int(stop_after))
+        control = self._control
+        with tqdm(total=self.n_samples, initial=self.sample, desc="dem swim", unit="sample",
+                  disable=not self.progress, leave=False) as bar:
+            while self.sample < end:
+                k = self.sample + 1
+                first = True
+                while self.data.time < k * sample_dt - 1e-12:
+                    if first:
+                        mujoco.mj_forward(self.model, self.data)
+                        state = self.coupling.segment_state()
+                    load = self.coupling.exchange(control)
+                    if first:
+                        self._record_segments(load, state)
+                        first = False
+                self.recorder.record(self.data)
+                self.sample = k
+                bar.update(1)
+                if self.out is not None and (k % checkpoint_every == 0 or k == end):
+                    self._save()
+        return self.sample >= self.n_samples
+
+    # --- checkpoints --------------------------------------------------------------------------
+    def _save(self) -> None:
+        full = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.zeros(mujoco.mj_stateSize(self.model, full))
+        mujoco.mj_getState(self.model, self.data, state, full)
+        c = self.coupling
+        self.system.save(self.out / "dem.npz", sample=self.sample)
+        rec = {f"pose_{k}": np.array(v) for k, v in self.recorder.rec.items()}
+        seg = {f"seg_{k}": np.array(v) for k, v in self.records.items()}
+        wall = self.wall_before + time.perf_counter() - self.t_wall0
+        with atomic_path(self.out / "run.npz") as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, mj_state=state, sample=self.sample, exchanges=c.exchanges,
+                         momentum_residual=c.momentum_residual, offset=c.offset, load=c.load,
+                         surface_z=self.surface_z, removed=self.removed,
+                         packing_near_body=self.packing_near_body,
+                         bed_volume_fraction=self.bed_volume_fraction, wall_time_s=wall,
+                         setup=np.asarray(self._setup()), **rec, **seg)
+
+    def _setup(self) -> str:
+        sc = self.scenario
+        return (f"{sorted(sc.as_dict().items())!r} mode={self.mode} still={self.still} "
+                f"dem_dt={self.dem_dt!r} dem_steps={self.dem_steps} "
+                f"mj_substeps={self.mj_substeps} plan={self.plan!r}")
+
+    def _load(self) -> None:
+        with np.load(self.out / "run.npz", allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+        if str(data["setup"]) != self._setup():
+            raise ValueError(f"{self.out} holds a run of another setup ({str(data['setup'])}); "
+                             f"pass another out (or resume=False)")
+        system, meta = DemSystem.load(self.out / "dem.npz")
+        if int(meta["sample"]) != int(data["sample"]):
+            raise ValueError(f"{self.out}: dem.npz (sample {meta['sample']}) and run.npz "
+                             f"(sample {int(data['sample'])}) disagree")
+        full = mujoco.mjtState.mjSTATE_INTEGRATION
+        mujoco.mj_setState(self.model, self.data, data["mj_state"], full)
+        self.coupling = Coupling(self.model, self.data, system, self.geoms, data["offset"],
+                                 self.dem_steps, self.mj_substeps)
+        self.coupling.exchanges = int(data["exchanges"])
+        self.coupling.momentum_residual = float(data["momentum_residual"])
+        self.coupling.load = data["load"]
+        self.sample = int(data["sample"])
+        self.surface_z = float(data["surface_z"])
+        self.removed = int(data["removed"])
+        self.packing_near_body = float(data["packing_near_body"])
+        self.bed_volume_fraction = float(data["bed_volume_fraction"])
+        self.wall_before = float(data["wall_time_s"])
+        for k in self.recorder.rec:
+            self.recorder.rec[k] = list(data[f"pose_{k}"])
+        for k in self.records:
+            self.records[k] = list(data[f"seg_{k}"])
+        mujoco.mj_forward(self.model, self.data)
+
+    # --- results ------------------------------------------------------------------------------
+    def segment_records(self) -> dict[str, np.ndarray]:
+        """Per sampled exchange (T) and segment (M): ``time`` (T,), ``psi`` (T, M; rad, angle
+        between the segment's horizontal velocity and its axis, NaN at rest), ``depth`` (T, M;
+        m below the free surface), ``velocity`` (T, M, 3; m/s), ``force`` (T, M, 3; N, the
+        DEM's force on the segment over the exchange). World frame."""
+        return {k: np.array(v) for k, v in self.records.items()}
+
+    def result(self) -> tuple[SwimResult, dict]:
+        """The measured run (:func:`sandfish.measurement.measure`) and the DEM's numbers."""
+        sc = self.scenario
+        c = self.coupling
+        wall = self.wall_before + time.perf_counter() - self.t_wall0
+        res = measure(self.recorder.samples(), sc, transient_cycles=sc.transient_cycles,
+                      wall_time_s=wall, steps=int(self.system.steps), method="dem")
+        extra = {"grains": int(self.system.n), "steps": int(self.system.steps),
+                 "exchanges": int(c.exchanges), "wall_time_s": wall,
+                 "momentum_residual": float(c.momentum_residual),
+                 "packing_near_body": float(self.packing_near_body),
+                 "bed_volume_fraction": float(self.bed_volume_fraction),
+                 "grains_removed": int(self.removed), "depth": float(self.plan.depth),
+                 "footprint_m": list(self.plan.footprint),
+                 "fill_height_m": float(self.plan.fill_height), "mode": self.mode,
+                 "dem_dt": self.dem_dt, "mujoco_dt": float(self.model.opt.timestep),
+                 "exchange_interval": c.interval}
+        return res, extra
+
+
+def swim_dem(scenario: Scenario, mode: str = "tiny", *, depth: float | None = None,
+             numerics: CouplingNumerics = CouplingNumerics(),
+             out: str | os.PathLike | None = None, still: bool = False, progress: bool = False,
+             resume: bool = True) -> tuple[SwimResult, dict, dict]:
+    """Swim ``scenario`` in a DEM bed of ``mode`` (module docstring). With ``out`` the poured bed
+    and a checkpoint after every sample are written there and a rerun resumes from them.
+    ``still`` holds the servos on the t = 0 shape (no gait) from rest.
+
+    Returns (the measured :class:`SwimResult`, the DEM's numbers: grains, steps, wall_time_s,
+    momentum_residual, packing near the body, ...; the per-segment records of
+    :meth:`DemSwim.segment_records`)."""
+    run = DemSwim(scenario, mode, depth=depth, numerics=numerics, out=out, still=still,
+                  progress=progress, resume=resume)
+    run.run()
+    res, extra = run.result()
+    return res, extra, run.segment_records()
