@@ -58,6 +58,10 @@ def register(subparsers) -> None:
     x.add_argument("--out", required=True, help="output folder for the deck")
     x.set_defaults(func=_export)
 
+    from sandfish.cli.dem_swim import register_swim
+
+    register_swim(sub)
+
 
 def _config(args):
     from sandfish.dem.rod_drag import MODES

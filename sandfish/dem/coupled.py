@@ -69,7 +69,7 @@ from sandfish.swim import PoseRecorder, bare_body, servo_targets
 
 __all__ = ["BedSize", "MODES", "RELAX_TIME", "CouplingNumerics", "Coupling", "BedPlan",
            "plan_bed", "segment_geoms", "insert_body", "packing_near_bodies", "DemSwim",
-           "swim_dem", "mode_table"]
+           "swim_dem", "mode_table", "drag_segment"]
 
 RELAX_TIME = 0.01  # s, bed re-settling around the body held still (the rod drag's 10 ms)
 
@@ -645,3 +645,69 @@ def swim_dem(scenario: Scenario, mode: str = "tiny", *, depth: float | None = No
     run.run()
     res, extra = run.result()
     return res, extra, run.segment_records()
+
+
+def _segment_model(half_extents, yaw: float, drive_gain: float, mass: float):
+    """One box segment ``segment_0`` on a slide along world x with a velocity servo ``drive``
+    of gain ``drive_gain`` (N s/m); axis yawed by ``yaw`` (rad); no gravity (the DEM's weight
+    on it is taken by the slide)."""
+    hx, hy, hz = half_extents
+    c, s = math.cos(yaw / 2), math.sin(yaw / 2)
+    xml = f"""<mujoco model="segment_drag">
+  <option timestep="1e-4" integrator="implicitfast" gravity="0 0 0"/>
+  <worldbody>
+    <body name="segment_0" quat="{c!r} 0 0 {s!r}">
+      <joint name="slide_x" type="slide" axis="{c * c - s * s!r} {-2 * s * c!r} 0"/>
+      <geom name="segment_0" type="box" size="{hx!r} {hy!r} {hz!r}" mass="{mass!r}"
+            contype="0" conaffinity="0"/>
+    </body>
+  </worldbody>
+  <actuator><velocity name="drive" joint="slide_x" kv="{drive_gain!r}"/></actuator>
+</mujoco>"""
+    return mujoco.MjModel.from_xml_string(xml)
+
+
+def drag_segment(bed: Bed, cfg, psi_deg: float, *, drive_gain: float = 1e4, mass: float = 0.1,
+                 numerics: CouplingNumerics = CouplingNumerics()) -> dict:
+    """The rod drag of :func:`sandfish.dem.rod_drag.drag_once` with the rod a MuJoCo body: one
+    box segment on a slide along world x, driven at ``cfg.speed`` by a stiff velocity servo
+    (``drive_gain``, N s/m), coupled to the DEM as a swimming body's segments are.
+
+    Same bed, rod, placement (:func:`sandfish.dem.rod_drag.insert_rod`), 10 ms rest, travel
+    and 4 ms sample means, steady state over the second half. Returns the mean force on the
+    segment along the drag (``drag_N``, resistive: positive against the motion), its vertical
+    component (``lift_N``), the measured mean speed (m/s), the largest momentum residual (N)
+    and the samples."""
+    from sandfish.dem.rod_drag import SAMPLE_TIME, insert_rod, relax_and_travel_steps
+
+    system, rod = insert_rod(bed, cfg, psi_deg, cfg.depth)
+    system.set_intruder(None)
+    psi = math.radians(psi_deg)
+    model = _segment_model(rod.half_extents, psi, drive_gain, mass)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    dem_dt, n_dem, n_mj = numerics.resolve(system.dt, 1e-4)
+    system.dt = dem_dt
+    coupling = Coupling(model, data, system, segment_geoms(model), np.asarray(rod.center),
+                        n_dem, n_mj, knuckles=False)
+    relax, travel = relax_and_travel_steps(cfg, dem_dt)
+    for _ in range(int(round(relax / n_dem))):
+        coupling.exchange(lambda t: np.zeros(1))
+    per_sample = max(1, int(round(SAMPLE_TIME / coupling.interval)))
+    n_ex = int(round(travel / n_dem))
+    x0 = float(data.qpos[0])
+    t0 = float(data.time)
+    means, acc = [], []
+    direction = np.array([1.0, 0.0, 0.0])
+    for k in range(n_ex):
+        load = coupling.exchange(lambda t: np.full(1, cfg.speed))
+        acc.append(load[0, :3])
+        if (k + 1) % per_sample == 0:
+            means.append(np.mean(acc, axis=0))
+            acc = []
+    means = np.array(means)
+    steady = means[len(means) // 2:]
+    return {"drag_N": float(-(steady @ direction).mean()), "lift_N": float(steady[:, 2].mean()),
+            "speed_m_s": (float(data.qpos[0]) - x0) / (float(data.time) - t0),
+            "momentum_residual": coupling.momentum_residual, "samples": means,
+            "grains": system.n}

@@ -1,0 +1,79 @@
+"""``sandfish dem swim``: a body swimming in the DEM bed (:mod:`sandfish.dem.coupled`), beside
+the same scenario through the RFT (:func:`sandfish.swim.simulate`)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+
+from sandfish.media import medium_names
+
+
+def register_swim(sub) -> None:
+    """Add ``swim`` to the ``sandfish dem`` subcommands ``sub``."""
+    s = sub.add_parser("swim", help="a MuJoCo body swimming inside the DEM bed (section 4.1), "
+                                    "beside the RFT")
+    s.add_argument("--body", default="robot", choices=("sandfish", "robot"))
+    s.add_argument("--shape", default=None, choices=("tapered", "uniform"),
+                   help="sandfish body shape (the robot is a box)")
+    s.add_argument("--n-segments", type=int, default=None)
+    s.add_argument("--medium", default=None, choices=medium_names())
+    s.add_argument("--a-over-lambda", type=float, default=None)
+    s.add_argument("--frequency", type=float, default=None, help="Hz")
+    s.add_argument("--cycles", type=float, default=2.0, help="cycles measured over")
+    s.add_argument("--transient-cycles", type=float, default=1.0,
+                   help="start-up cycles before the measurement")
+    s.add_argument("--samples-per-cycle", type=int, default=24)
+    s.add_argument("--mode", default="tiny", choices=("tiny", "user", "paper"))
+    s.add_argument("--depth", type=float, default=None,
+                   help="body mid-plane below the surface, m (default: the mode's)")
+    s.add_argument("--seed", type=int, default=0, help="bed seed")
+    s.add_argument("--dem-dt", type=float, default=None, help="DEM step, s (preset's)")
+    s.add_argument("--mujoco-dt", type=float, default=None, help="largest MuJoCo step, s")
+    s.add_argument("--exchange-interval", type=float, default=None,
+                   help="s between exchanges (default ten DEM steps)")
+    s.add_argument("--stop-after", type=int, default=None,
+                   help="stop after this many samples (resume later from --out)")
+    s.add_argument("--no-resume", action="store_true", help="ignore checkpoints in --out")
+    s.add_argument("--quiet", action="store_true", help="no progress bars")
+    s.add_argument("--out", required=True, help="folder: bed, checkpoints, results")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.set_defaults(func=dem_swim_command)
+
+
+def dem_swim_command(args) -> int:
+    from sandfish.dem.coupled import CouplingNumerics, DemSwim
+    from sandfish.io import write_json_atomic
+    from sandfish.scenario import Scenario
+    from sandfish.swim import simulate
+
+    sc = Scenario(args.body, args.medium, args.a_over_lambda, args.frequency,
+                  cycles=args.cycles, transient_cycles=args.transient_cycles,
+                  shape=args.shape if args.body == "sandfish" else None,
+                  n_segments=args.n_segments, seed=args.seed,
+                  samples_per_cycle=args.samples_per_cycle)
+    numerics = CouplingNumerics(args.dem_dt, args.mujoco_dt, args.exchange_interval)
+    run = DemSwim(sc, args.mode, depth=args.depth, numerics=numerics, out=args.out,
+                  progress=not args.quiet, resume=not args.no_resume)
+    complete = run.run(stop_after=args.stop_after)
+    res, extra = run.result()
+    rft = simulate(run.scenario)
+    records = run.segment_records()
+    np.savez(f"{args.out}/segments.npz", **records)
+    out = {**res.metrics(), **extra, "rft_eta": rft.eta, "rft_v_x": rft.v_x,
+           "complete": complete, "samples": run.sample, "body": sc.body,
+           "medium": sc.medium_name, "a_over_lambda": sc.a_over_lambda,
+           "frequency": sc.frequency, "n_segments": sc.n_segments}
+    out = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+           for k, v in out.items()}
+    write_json_atomic(f"{args.out}/result.json", out)
+    if args.json:
+        print(json.dumps(out, sort_keys=True, allow_nan=False))
+    else:
+        print(f"{sc.body} in {sc.medium_name} ({args.mode}, {extra['grains']} grains): "
+              f"eta = {res.eta:.3f} (RFT {rft.eta:.3f}), v_x = {res.v_x * 100:.2f} cm/s, "
+              f"{extra['steps']} DEM steps, {extra['wall_time_s']:.0f} s, momentum residual "
+              f"{extra['momentum_residual']:.2g} N -> {args.out}")
+    return 0

@@ -1,0 +1,231 @@
+"""A MuJoCo body swimming in the DEM bed (sandfish.dem.coupled), tiny mode.
+
+The body checks share one tiny robot bed (7 segments in 6 mm plastic, ~12,900 grains poured,
+27.6 x 13.6 x 6.1 cm), poured once for the module and copied into every run's folder. The drag
+check pours the rod drag's own tiny bed (sandfish.dem.rod_drag.MODES["tiny"]). Slow (minutes
+on one core): make test-all. The first test needs no bed.
+"""
+
+import copy
+import json
+import math
+import shutil
+
+import mujoco
+import numpy as np
+import pytest
+
+from sandfish.cli import main as cli_main
+from sandfish.dem.coupled import (
+    MODES,
+    CouplingNumerics,
+    DemSwim,
+    drag_segment,
+    mode_table,
+    plan_bed,
+)
+from sandfish.dem.engine import Box, DemSystem
+from sandfish.dem.intruders import SHAPE_BOX, SHAPE_CYLINDER, bodies_overlap_mask
+from sandfish.scenario import Scenario
+
+# Half a cycle at 1 Hz from the gait's t = 0 shape, 16 samples per cycle (62.5 ms apart).
+ROBOT = Scenario("robot", cycles=0.5, transient_cycles=0.0, samples_per_cycle=16,
+                 frequency=1.0)
+
+
+def _pile() -> DemSystem:
+    rng = np.random.default_rng(3)
+    grid = np.stack(np.meshgrid(*[np.arange(8)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    pos = grid * 3.4e-3 + np.array([3.5e-3, 3.5e-3, 4e-3]) + rng.uniform(-3e-4, 3e-4,
+                                                                          grid.shape)
+    rad = rng.uniform(1.4e-3, 1.6e-3, len(pos))
+    system = DemSystem("glass-3mm", pos, rad, Box((0, 0, 0), (0.03, 0.03, 0.06),
+                                                  walls=(True,) * 6))
+    system.vel[:] = rng.uniform(-0.05, 0.05, pos.shape)
+    return system
+
+
+def _two_boxes_and_knuckle(system: DemSystem, velocity=(0.1, -0.05, 0.0), spin=3.0):
+    c, s = math.cos(0.4), math.sin(0.4)
+    rot_b = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    rot_k = np.array([[0, 1.0, 0], [0, 0, 1.0], [1.0, 0, 0]])
+    system.set_bodies(center=[[0.010, 0.014, 0.012], [0.021, 0.016, 0.012],
+                              [0.016, 0.015, 0.012]],
+                      rotation=[np.eye(3), rot_b, rot_k],
+                      half_extents=[[0.005, 0.002, 0.004], [0.005, 0.002, 0.004],
+                                    [0.004, 0.002, 0.002]],
+                      velocity=[velocity] * 3, omega=[[0, 0, spin]] * 3,
+                      shape=[SHAPE_BOX, SHAPE_BOX, SHAPE_CYLINDER])
+
+
+def test_kernel_momentum_balance_and_reaction():
+    # Newton's third law at the kernel: the force the boxes get is minus what the grains get,
+    # (a) at one state, against the grain forces computed without the boxes, and (b) summed
+    # over 200 steps of moving, turning boxes, against the kernel's own reaction sum.
+    system = _pile()
+    system.step(400)
+    _two_boxes_and_knuckle(system)
+    # grains deeper than half their radius inside a box are removed, the others touch
+    system.remove_particles(bodies_overlap_mask(system.pos, 0.5 * system.rad, system.bodies))
+    bare = copy.deepcopy(system)
+    bare.set_bodies(np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, 3)),
+                    np.zeros((0, 3)))
+    system.step(0)  # forces at this state, boxes included
+    bare.step(0)
+    grain_side = (system.frc - bare.frc).sum(axis=0)
+    on_boxes = system.body_load[:, :3].sum(axis=0)
+    scale = np.abs(system.body_load[:, :3]).sum()
+    assert scale > 1e-2, scale  # the boxes do touch grains
+    np.testing.assert_allclose(on_boxes, -grain_side, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(on_boxes, -system.body_reaction, rtol=0, atol=1e-13 * scale)
+    system.step(200)
+    load = np.abs(system.body_load).sum()
+    assert load > 1e-2, load
+    residual = np.linalg.norm(system.body_load[:, :3].sum(axis=0) + system.body_reaction)
+    assert residual <= 1e-13 * load, residual
+    assert np.all(np.isfinite(system.pos))
+
+
+def test_mode_table_grains():
+    rows = {(r["mode"], r["body"]): r for r in mode_table()}
+    assert rows[("paper", "sandfish")]["footprint_m"] == (0.25, 0.24)  # section 3
+    assert rows[("paper", "sandfish")]["fill_height_m"] == 0.17
+    # tiny beds stay small enough for tests, paper beds hold a few 1e5 grains
+    assert rows[("tiny", "robot")]["grains"] < 15_000
+    assert rows[("paper", "sandfish")]["grains"] > 300_000
+    assert set(MODES) == {"tiny", "user", "paper"}
+    with pytest.raises(ValueError, match="mode"):
+        plan_bed(ROBOT, "huge")
+    with pytest.raises(ValueError, match="exchange_interval"):
+        CouplingNumerics(exchange_interval=1.05e-4).resolve(7e-5, 1e-4)
+
+
+@pytest.fixture(scope="module")
+def robot_bed(tmp_path_factory):
+    """Folder whose bed.npz is the tiny robot bed (poured by a first, empty run)."""
+    d = tmp_path_factory.mktemp("robot_bed")
+    DemSwim(ROBOT, "tiny", out=d)
+    return d / "bed.npz"
+
+
+def _run_dir(tmp_path, bed, name):
+    d = tmp_path / name
+    d.mkdir()
+    shutil.copy(bed, d / "bed.npz")
+    return d
+
+
+@pytest.mark.slow
+def test_robot_swims_forward_momentum_every_exchange(robot_bed, tmp_path):
+    run = DemSwim(ROBOT, "tiny", out=_run_dir(tmp_path, robot_bed, "swim"))
+    run.run()
+    res, extra = run.result()
+    # momentum: what the body gets (xfrc_applied) is minus what its segments put on the grains
+    # at every exchange (largest residual over the run; measured 3e-14 N on ~1 N loads)
+    assert extra["momentum_residual"] < 1e-11, extra["momentum_residual"]
+    assert extra["exchanges"] == 715
+    # forward along +x (measured: 2.6 cm in half a cycle, eta 0.25; RFT 0.59)
+    assert res.com[-1, 0] - res.com[0, 0] > 0.01
+    assert math.isfinite(res.eta) and 0.05 < res.eta < 1.0, res.eta
+    rec = run.segment_records()
+    assert rec["force"].shape == (8, 7, 3) and rec["psi"].shape == (8, 7)
+    assert np.all(np.isfinite(rec["force"]))
+    psi = rec["psi"][np.isfinite(rec["psi"])]
+    assert np.all((psi >= 0) & (psi <= math.pi / 2))
+    np.testing.assert_allclose(rec["depth"][0], run.plan.depth, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_body_at_rest_balances_and_does_not_drift(robot_bed, tmp_path):
+    # servos holding the t = 0 shape, from rest, 0.25 s (4 samples)
+    run = DemSwim(ROBOT, "tiny", out=_run_dir(tmp_path, robot_bed, "rest"), still=True)
+    run.run(stop_after=4)
+    data = run.data
+    net = data.xfrc_applied[:, :2].sum(axis=0)
+    loads = np.abs(run.coupling.load[:, :2]).sum()
+    weight = run.model.body_subtreemass[1] * 9.81
+    com = np.array(run.recorder.rec["com"])
+    drift = np.linalg.norm(com[-1, :2] - com[0, :2])
+    # measured: |net| 0.03 N against 0.6 N of |segment loads| and a 6.2 N weight; drift 0.2 mm
+    assert np.linalg.norm(net) < 0.05 * weight, (net, loads, weight)
+    assert drift < 1e-3, drift
+
+
+@pytest.mark.slow
+def test_determinism_and_resume(robot_bed, tmp_path):
+    sc = ROBOT.replace(samples_per_cycle=64)  # 15.6 ms per sample
+    a = DemSwim(sc, "tiny", out=_run_dir(tmp_path, robot_bed, "a"))
+    a.run(stop_after=2)
+    b = DemSwim(sc, "tiny", out=_run_dir(tmp_path, robot_bed, "b"))
+    b.run(stop_after=2)
+    c_dir = _run_dir(tmp_path, robot_bed, "c")
+    DemSwim(sc, "tiny", out=c_dir).run(stop_after=1)  # "interrupted" after one sample
+    c = DemSwim(sc, "tiny", out=c_dir)  # resumes from the checkpoint
+    assert c.sample == 1
+    c.run(stop_after=2)
+    for other in (b, c):
+        for key in a.recorder.rec:
+            assert np.array_equal(np.array(a.recorder.rec[key]), np.array(other.recorder.rec[key]))
+        for key, value in a.segment_records().items():
+            assert np.array_equal(value, other.segment_records()[key], equal_nan=True)
+        assert np.array_equal(a.system.pos, other.system.pos)
+        assert np.array_equal(a.data.qpos, other.data.qpos)
+    with pytest.raises(ValueError, match="another setup"):
+        DemSwim(sc.replace(frequency=0.5), "tiny", out=c_dir)
+
+
+@pytest.mark.slow
+def test_segment_dragged_by_mujoco_matches_rod_drag():
+    from sandfish.dem.rod_drag import MODES as ROD_MODES
+    from sandfish.dem.rod_drag import drag_once, prepare_bed
+
+    cfg = ROD_MODES["tiny"]
+    bed = prepare_bed(cfg)
+    ref = drag_once(bed, cfg, 90.0)
+    # at psi = 90 the drag along x is the sides' perpendicular force plus both caps' shear
+    ref_drag = ref.side_perp_N + 2 * ref.cap_par_N
+    got = drag_segment(bed, cfg, 90.0)
+    assert abs(got["speed_m_s"] - cfg.speed) < 0.01 * cfg.speed, got["speed_m_s"]
+    assert got["momentum_residual"] < 1e-11
+    # measured: within a few per cent
+    assert abs(got["drag_N"] - ref_drag) < 0.10 * ref_drag, (got["drag_N"], ref_drag)
+
+
+@pytest.mark.slow
+def test_cli_dem_swim_json(robot_bed, tmp_path, capsys):
+    out = _run_dir(tmp_path, robot_bed, "cli")
+    code = cli_main(["dem", "swim", "--body", "robot", "--n-segments", "7", "--medium",
+                     "plastic-6mm", "--a-over-lambda", "0.2", "--frequency", "1", "--cycles",
+                     "0.5", "--transient-cycles", "0", "--samples-per-cycle", "64",
+                     "--stop-after", "2", "--mode", "tiny", "--out", str(out), "--json",
+                     "--quiet"])
+    assert code == 0
+    obj = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    for key in ("eta", "v_x", "speed_per_cycle", "lambda", "grains", "steps", "wall_time_s",
+                "momentum_residual", "rft_eta"):
+        assert key in obj and math.isfinite(obj[key]), key
+    assert obj["momentum_residual"] < 1e-11
+    assert (out / "run.npz").exists() and (out / "segments.npz").exists()
+
+
+def test_knuckle_geometry():
+    # the cylinder at each joint: on the hinge axis, between its two segments
+    from sandfish.dem.coupled import Coupling, segment_geoms
+    from sandfish.scenario import place_on_wave
+    from sandfish.swim import bare_body
+
+    model = bare_body(ROBOT)
+    data = mujoco.MjData(model)
+    place_on_wave(model, data, ROBOT.wave, ROBOT.spec.segment_lengths)
+    mujoco.mj_forward(model, data)
+    system = _pile()
+    c = Coupling(model, data, system, segment_geoms(model), np.zeros(3), 10, 7)
+    centers, rot, vel, omg = c.segment_state()
+    assert centers.shape == (13, 3) and list(c.owner[7:]) == [1, 2, 3, 4, 5, 6]
+    # knuckle i sits at the back end of segment i and the front end of segment i + 1
+    for i in range(6):
+        back = data.geom_xpos[i] - rot[i][:, 0] * model.geom_size[i, 0]
+        front = data.geom_xpos[i + 1] + rot[i + 1][:, 0] * model.geom_size[i + 1, 0]
+        np.testing.assert_allclose(centers[7 + i], back, atol=1e-9)
+        np.testing.assert_allclose(centers[7 + i], front, atol=1e-9)
+        np.testing.assert_allclose(rot[7 + i][:, 0], [0, 0, 1], atol=1e-12)
