@@ -1,8 +1,10 @@
 """Time-step study of the DEM swimming coupling (sandfish.dem.coupled), tiny mode.
 
 The 7-segment robot in 6 mm plastic (tiny bed) swims half a cycle at 1 Hz from the gait's t = 0
-shape, once at the default numerics and once with each of the DEM step, the MuJoCo step and the
-exchange interval halved; all four start from the same poured bed. Prints the forward
+shape, once at the default numerics, once with each of the DEM step, the MuJoCo step and the
+exchange interval halved, and once with the DEM step changed by 1e-6 of itself (the spread of
+the chaotic grain dynamics over half a cycle: the floor under which no change is resolved); all
+start from the same poured bed. Prints the forward
 displacement of the centre of mass, v_x, eta and the mean |force| on the segments, and each
 one's change from the default::
 
@@ -28,6 +30,9 @@ VARIANTS = {
     "dem_dt/2": CouplingNumerics(dem_dt=3.5e-5, exchange_interval=7e-4),
     "mujoco_dt/2": CouplingNumerics(mujoco_dt=5e-5),
     "exchange/2": CouplingNumerics(exchange_interval=3.5e-4),
+    # not a halving: the DEM step changed by one part in a million, to show how far two runs
+    # of the same tiny bed drift apart from a round-off-sized difference in half a cycle
+    "dem_dt*(1-1e-6)": CouplingNumerics(dem_dt=7e-5 * (1 - 1e-6)),
 }
 
 
@@ -38,7 +43,8 @@ def main() -> None:
     out = Path(args.out)
     rows = {}
     for name, numerics in VARIANTS.items():
-        d = out / name.replace("/", "_half_")
+        d = out / name.replace("/", "_half_").replace("*", "_times").replace("(", "_").replace(
+            ")", "")
         d.mkdir(parents=True, exist_ok=True)
         if (out / "bed.npz").exists() and not (d / "bed.npz").exists():
             shutil.copy(out / "bed.npz", d / "bed.npz")

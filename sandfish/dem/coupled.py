@@ -234,11 +234,14 @@ class Coupling:
         return centers + self.offset, rotations, vel, omg
 
     def place_bodies(self) -> None:
-        """Hand the current poses and velocities to the DEM."""
+        """Hand the current poses and velocities to the DEM (the grains keep the forces of the
+        DEM's last step, taken with the segments where the DEM had moved them: MuJoCo's poses
+        differ from those by the segments' acceleration over one exchange)."""
         mujoco.mj_forward(self.model, self.data)
         centers, rotations, vel, omg = self.segment_state()
         self._centers = centers - self.offset
-        self.system.set_bodies(centers, rotations, self.half, vel, omg, self.shape)
+        self.system.set_bodies(centers, rotations, self.half, vel, omg, self.shape,
+                               keep_forces=True)
 
     def segment_loads(self, dem_load: np.ndarray) -> np.ndarray:
         """Per segment (M x 6): the force (N) and the torque about the segment's geom centre
@@ -462,8 +465,7 @@ class DemSwim:
                                  self.dem_steps, self.mj_substeps)
         self.coupling.place_bodies()  # at rest: qvel is zero
         self.removed = int(system.overlaps_bodies().sum())
-        system.remove_particles(system.overlaps_bodies())
-        self.coupling.place_bodies()
+        system.remove_particles(system.overlaps_bodies())  # (forces recomputed on the next step)
         system.step(int(round(RELAX_TIME / system.dt)))
         self.packing_near_body = packing_near_bodies(
             system, 2.0 * preset.grains.mean_diameter, bed.surface_z, seed=sc.seed)

@@ -228,12 +228,18 @@ class DemSystem:
             return np.zeros(self.n, bool)
         return intruder_overlap_mask(self.pos, self.rad, rod)
 
-    def set_bodies(self, center, rotation, half_extents, velocity, omega, shape=None) -> None:
+    def set_bodies(self, center, rotation, half_extents, velocity, omega, shape=None, *,
+                   keep_forces: bool = False) -> None:
         """Place M rigid boxes (a body's segments) at their current poses and velocities, for
         the next :meth:`step` (they move kinematically over it: see
         :class:`sandfish.dem.intruders.BoxBodies` for the arrays, world frame, SI). The grains'
         contact history on box ``b`` is kept while the number of boxes stays the same.
-        ``shape``: (M,) ``SHAPE_BOX`` (default) or ``SHAPE_CYLINDER`` per body."""
+        ``shape``: (M,) ``SHAPE_BOX`` (default) or ``SHAPE_CYLINDER`` per body.
+
+        ``keep_forces``: the grains keep the forces of the last step (with the boxes where the
+        DEM had moved them) for the first half kick, instead of a fresh force pass at the new
+        poses; for a coupling that re-places the boxes every few steps by a small correction
+        (:mod:`sandfish.dem.coupled`: the pass cost a quarter of the run)."""
         center = np.ascontiguousarray(center, dtype=float).reshape(-1, 3)
         m = center.shape[0]
         rotation = np.ascontiguousarray(rotation, dtype=float).reshape(m, 3, 3)
@@ -256,7 +262,8 @@ class DemSystem:
             self.shear_body[:] = 0.0
         self.bodies = BoxBodies(center, rotation, half, np.linalg.norm(half, axis=1), velocity,
                                 omega, shape)
-        self._forces_valid = False
+        if not keep_forces:
+            self._forces_valid = False
 
     def overlaps_bodies(self) -> np.ndarray:
         """(N,) bool: particles touching or inside any box of :attr:`bodies`."""
