@@ -1,4 +1,6 @@
-"""Contacts of the grains with a rigid intruder (the dragged rod) moved kinematically (numba).
+"""Contacts of the grains with a rigid intruder (the dragged rod) moved kinematically, and with
+the M boxes and cylinders of a body's segments (:class:`BoxBodies`, :func:`bodies_forces`;
+numba).
 
 SI units. The intruder is a square rod (box) or a cylinder with its axis along the rod frame's
 x; ``rotation`` has the rod-frame axes as columns (world = rotation @ local). A grain's contact
