@@ -612,13 +612,17 @@ class DemSwim:
         return {k: np.array(v) for k, v in self.records.items()}
 
     def result(self) -> tuple[SwimResult, dict]:
-        """The measured run (:func:`sandfish.measurement.measure`) and the DEM's numbers."""
+        """The measured run (:func:`sandfish.measurement.measure`) and the DEM's numbers:
+        ``steps`` are the DEM steps of the swim (``dem_steps_with_bed`` adds the pour and the
+        re-settling), ``wall_time_s`` includes the insertion (and a pour, if this run did it)."""
         sc = self.scenario
         c = self.coupling
         wall = self.wall_before + time.perf_counter() - self.t_wall0
+        steps = int(c.exchanges * c.dem_steps)
         res = measure(self.recorder.samples(), sc, transient_cycles=sc.transient_cycles,
-                      wall_time_s=wall, steps=int(self.system.steps), method="dem")
-        extra = {"grains": int(self.system.n), "steps": int(self.system.steps),
+                      wall_time_s=wall, steps=steps, method="dem")
+        extra = {"grains": int(self.system.n), "steps": steps,
+                 "dem_steps_with_bed": int(self.system.steps),
                  "exchanges": int(c.exchanges), "wall_time_s": wall,
                  "momentum_residual": float(c.momentum_residual),
                  "packing_near_body": float(self.packing_near_body),
