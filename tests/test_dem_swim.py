@@ -208,6 +208,7 @@ def test_cli_dem_swim_json(robot_bed, tmp_path, capsys):
         assert key in obj and math.isfinite(obj[key]), key
     assert obj["momentum_residual"] < 1e-11
     assert (out / "run.npz").exists() and (out / "segments.npz").exists()
+    assert (out / "dem_0.npz").exists() and (out / "dem_1.npz").exists()
 
 
 def test_knuckle_geometry():

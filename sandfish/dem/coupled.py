@@ -483,6 +483,11 @@ class DemSwim:
         bed_path = None if self.out is None else self.out / "bed.npz"
         if resume and bed_path is not None and bed_path.exists():
             system, m = DemSystem.load(bed_path)
+            if (system.preset.name != p.preset or str(m["packing"]) != p.packing
+                    or not np.allclose(system.box.hi[:2], p.footprint, rtol=0, atol=1e-12)):
+                raise ValueError(f"{bed_path} is a {system.preset.name} {m['packing']} bed of "
+                                 f"{tuple(system.box.hi[:2])} m, this run plans {p.preset} "
+                                 f"{p.packing} of {p.footprint} m: pass another out")
             return Bed(system, str(m["packing"]), float(m["volume_fraction"]),
                        float(m["surface_z"]), float(m["settle_time"]))
         bed = pour_bed(p.preset, p.footprint, p.fill_height, p.packing, seed=self.scenario.seed,
@@ -555,7 +560,10 @@ class DemSwim:
         state = np.zeros(mujoco.mj_stateSize(self.model, full))
         mujoco.mj_getState(self.model, self.data, state, full)
         c = self.coupling
-        self.system.save(self.out / "dem.npz", sample=self.sample)
+        # two DEM files in turn: run.npz, written last, names the one that matches it, so an
+        # interruption between the two writes leaves the previous pair intact
+        dem_file = f"dem_{self.sample % 2}.npz"
+        self.system.save(self.out / dem_file, sample=self.sample)
         rec = {f"pose_{k}": np.array(v) for k, v in self.recorder.rec.items()}
         seg = {f"seg_{k}": np.array(v) for k, v in self.records.items()}
         wall = self.wall_before + time.perf_counter() - self.t_wall0
@@ -566,7 +574,8 @@ class DemSwim:
                          surface_z=self.surface_z, removed=self.removed,
                          packing_near_body=self.packing_near_body,
                          bed_volume_fraction=self.bed_volume_fraction, wall_time_s=wall,
-                         setup=np.asarray(self._setup()), **rec, **seg)
+                         setup=np.asarray(self._setup()), dem_file=np.asarray(dem_file),
+                         **rec, **seg)
 
     def _setup(self) -> str:
         sc = self.scenario
@@ -580,9 +589,10 @@ class DemSwim:
         if str(data["setup"]) != self._setup():
             raise ValueError(f"{self.out} holds a run of another setup ({str(data['setup'])}); "
                              f"pass another out (or resume=False)")
-        system, meta = DemSystem.load(self.out / "dem.npz")
+        dem_file = str(data["dem_file"])
+        system, meta = DemSystem.load(self.out / dem_file)
         if int(meta["sample"]) != int(data["sample"]):
-            raise ValueError(f"{self.out}: dem.npz (sample {meta['sample']}) and run.npz "
+            raise ValueError(f"{self.out}: {dem_file} (sample {meta['sample']}) and run.npz "
                              f"(sample {int(data['sample'])}) disagree")
         full = mujoco.mjtState.mjSTATE_INTEGRATION
         mujoco.mj_setState(self.model, self.data, data["mj_state"], full)
