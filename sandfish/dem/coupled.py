@@ -485,9 +485,11 @@ class DemSwim:
             system, m = DemSystem.load(bed_path)
             if (system.preset.name != p.preset or str(m["packing"]) != p.packing
                     or not np.allclose(system.box.hi[:2], p.footprint, rtol=0, atol=1e-12)):
+                have = tuple(round(float(v), 6) for v in system.box.hi[:2])
+                plan = tuple(round(v, 6) for v in p.footprint)
                 raise ValueError(f"{bed_path} is a {system.preset.name} {m['packing']} bed of "
-                                 f"{tuple(system.box.hi[:2])} m, this run plans {p.preset} "
-                                 f"{p.packing} of {p.footprint} m: pass another out")
+                                 f"{have} m, this run plans {p.preset} {p.packing} of {plan} m:"
+                                 f" pass another out")
             return Bed(system, str(m["packing"]), float(m["volume_fraction"]),
                        float(m["surface_z"]), float(m["settle_time"]))
         bed = pour_bed(p.preset, p.footprint, p.fill_height, p.packing, seed=self.scenario.seed,
