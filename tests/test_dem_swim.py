@@ -112,6 +112,7 @@ def _run_dir(tmp_path, bed, name):
     d = tmp_path / name
     d.mkdir()
     shutil.copy(bed, d / "bed.npz")
+    shutil.copy(f"{bed}.json", d / "bed.npz.json")  # its sealed record (sandfish.dem.bed)
     return d
 
 

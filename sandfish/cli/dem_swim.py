@@ -3,11 +3,11 @@ the same scenario through the RFT (:func:`sandfish.swim.simulate`)."""
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
 
+from sandfish.cli import strict_json
 from sandfish.media import medium_names
 
 
@@ -70,7 +70,7 @@ def dem_swim_command(args) -> int:
            for k, v in out.items()}
     write_json_atomic(f"{args.out}/result.json", out)
     if args.json:
-        print(json.dumps(out, sort_keys=True, allow_nan=False))
+        print(strict_json.dumps(out, "dem swim", sort_keys=True))
     else:
         print(f"{sc.body} in {sc.medium_name} ({args.mode}, {extra['grains']} grains): "
               f"eta = {res.eta:.3f} (RFT {rft.eta:.3f}), v_x = {res.v_x * 100:.2f} cm/s, "

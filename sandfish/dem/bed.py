@@ -27,14 +27,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 from scipy.spatial import cKDTree
 
+from sandfish.dem.contact import CONTACT_VERSION
 from sandfish.dem.engine import Box, DemSystem
 from sandfish.dem.presets import DemPreset, get_preset
+from sandfish.integrity import IntegrityError, bytes_digest, content_key, read_sealed, write_sealed
 
-__all__ = ["Bed", "PACKINGS", "pour_bed", "bulk_volume_fraction", "surface_height"]
+__all__ = ["Bed", "PACKINGS", "pour_bed", "bulk_volume_fraction", "surface_height",
+           "preparation_key", "save_bed", "load_bed"]
 
 # Ref: section 2, loosely (LP) and closely (CP) packed preparations.
 PACKINGS = {"lp": 0.60, "cp": 0.62}
@@ -193,3 +198,38 @@ def pour_bed(preset: str | DemPreset, footprint=(0.08, 0.08), fill_height: float
     phi = bulk_volume_fraction(system, z_s, seed=seed)
     return Bed(system=system, packing=packing, volume_fraction=phi, surface_z=z_s,
                settle_time=t)
+
+
+def preparation_key(preset: str, packing: str, footprint, fill_height: float, seed: int) -> str:
+    """Names a settled bed by what it was prepared from (grains, packing, box footprint in m,
+    fill height in m, seed, contact law): a bed checkpoint is reused only for the same key."""
+    return content_key({"preset": preset, "packing": packing,
+                        "footprint_m": [float(v) for v in footprint],
+                        "fill_height_m": float(fill_height), "seed": int(seed),
+                        "contact": CONTACT_VERSION})
+
+
+def save_bed(bed: Bed, path: str | os.PathLike, key: str) -> None:
+    """Checkpoint a settled bed: ``path`` (npz) and ``<path>.json``, a sealed record of the
+    bed's key and the npz bytes' digest (:mod:`sandfish.integrity`)."""
+    bed.system.save(path, packing=bed.packing, volume_fraction=bed.volume_fraction,
+                    surface_z=bed.surface_z, settle_time=bed.settle_time, bed_key=key)
+    write_sealed(f"{path}.json", {"bed_key": key,
+                                  "npz_sha256": bytes_digest(Path(path).read_bytes())})
+
+
+def load_bed(path: str | os.PathLike, key: str) -> Bed:
+    """A bed checkpoint of :func:`save_bed`, verified: ValueError naming the file if its record
+    is missing or damaged, its bytes changed, or it was prepared for another key."""
+    path = Path(path)
+    try:
+        record = read_sealed(f"{path}.json", expect={"bed_key": key})
+    except IntegrityError as err:
+        raise ValueError(f"bed checkpoint {path} cannot be reused: {err.reason} "
+                         f"({err.path.name}); delete it to prepare the bed again") from None
+    if bytes_digest(path.read_bytes()) != record["npz_sha256"]:
+        raise ValueError(f"bed checkpoint {path} cannot be reused: its bytes changed since it "
+                         "was written; delete it to prepare the bed again")
+    system, m = DemSystem.load(path)
+    return Bed(system, str(m["packing"]), float(m["volume_fraction"]), float(m["surface_z"]),
+               float(m["settle_time"]))

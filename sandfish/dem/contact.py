@@ -35,7 +35,11 @@ from typing import NamedTuple
 
 import numba as nb
 
-__all__ = ["ContactLaw", "ContactLaws", "contact_force"]
+__all__ = ["CONTACT_VERSION", "ContactLaw", "ContactLaws", "contact_force"]
+
+# Written into every rod-drag table and bed checkpoint and compared on reuse: bump it when the
+# contact law changes, so that results of another law are never mixed in.
+CONTACT_VERSION = "eq3.6+tangential-spring-v2"
 
 
 class ContactLaw(NamedTuple):

@@ -58,7 +58,15 @@ import numpy as np
 from scipy.spatial import cKDTree
 from tqdm import tqdm
 
-from sandfish.dem.bed import PACKINGS, Bed, grains_for, pour_bed
+from sandfish.dem.bed import (
+    PACKINGS,
+    Bed,
+    grains_for,
+    load_bed,
+    pour_bed,
+    preparation_key,
+    save_bed,
+)
 from sandfish.dem.engine import DemSystem
 from sandfish.dem.intruders import SHAPE_BOX, SHAPE_CYLINDER, closest_on_intruder
 from sandfish.dem.presets import get_preset
@@ -481,22 +489,14 @@ class DemSwim:
     def _bed(self, resume: bool) -> Bed:
         p = self.plan
         bed_path = None if self.out is None else self.out / "bed.npz"
+        key = preparation_key(p.preset, p.packing, p.footprint, p.fill_height,
+                              self.scenario.seed)
         if resume and bed_path is not None and bed_path.exists():
-            system, m = DemSystem.load(bed_path)
-            if (system.preset.name != p.preset or str(m["packing"]) != p.packing
-                    or not np.allclose(system.box.hi[:2], p.footprint, rtol=0, atol=1e-12)):
-                have = tuple(round(float(v), 6) for v in system.box.hi[:2])
-                plan = tuple(round(v, 6) for v in p.footprint)
-                raise ValueError(f"{bed_path} is a {system.preset.name} {m['packing']} bed of "
-                                 f"{have} m, this run plans {p.preset} {p.packing} of {plan} m:"
-                                 f" pass another out")
-            return Bed(system, str(m["packing"]), float(m["volume_fraction"]),
-                       float(m["surface_z"]), float(m["settle_time"]))
+            return load_bed(bed_path, key)  # refused, named, if prepared for another plan
         bed = pour_bed(p.preset, p.footprint, p.fill_height, p.packing, seed=self.scenario.seed,
                        progress=self.progress)
         if bed_path is not None:
-            bed.system.save(bed_path, packing=bed.packing, volume_fraction=bed.volume_fraction,
-                            surface_z=bed.surface_z, settle_time=bed.settle_time)
+            save_bed(bed, bed_path, key)
         return bed
 
     def _control(self, t: float) -> np.ndarray:

@@ -24,9 +24,10 @@ from pathlib import Path
 
 from sandfish import rft
 from sandfish.dem.collide import collide
+from sandfish.dem.contact import CONTACT_VERSION
 from sandfish.dem.fit import fit_table, save_medium
 from sandfish.dem.presets import PRESETS
-from sandfish.dem.rod_drag import CONTACT_VERSION, MODES, drag_once, prepare_bed, rod_drag
+from sandfish.dem.rod_drag import MODES, drag_once, prepare_bed, rod_drag
 from sandfish.io import write_json_atomic
 
 __all__ = ["reproduce_dem", "SPEEDS_M_S"]

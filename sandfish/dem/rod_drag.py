@@ -31,26 +31,17 @@ import numpy as np
 from tqdm import tqdm
 
 from sandfish import media
-from sandfish.dem.bed import Bed, pour_bed
+from sandfish.dem.bed import Bed, load_bed, pour_bed, preparation_key, save_bed
+from sandfish.dem.contact import CONTACT_VERSION
 from sandfish.dem.engine import DemSystem, Intruder
 from sandfish.dem.presets import get_preset
-from sandfish.integrity import (
-    CHECKSUM_FIELD,
-    IntegrityError,
-    bytes_digest,
-    content_key,
-    read_sealed,
-    write_sealed,
-)
+from sandfish.integrity import CHECKSUM_FIELD, bytes_digest
 from sandfish.io import write_text_atomic
 
 __all__ = ["DragConfig", "DragResult", "MODES", "drag_once", "rod_drag", "prepare_bed",
            "insert_rod", "result_from_series", "relax_and_travel_steps", "drag_setup",
            "write_csv", "read_csv", "CSV_COLUMNS"]
 
-# Written into every table and compared on resume: bump it when the contact law changes, so that
-# rows from another law are never mixed into a table.
-CONTACT_VERSION = "eq3.6+tangential-spring-v2"
 
 CSV_COLUMNS = ("psi_deg", "depth_m", "speed_m_s", "side_perp_N", "side_par_N", "cap_perp_N",
                "cap_par_N", "side_lift_N", "cap_lift_N", "side_perp_sem_N", "side_par_sem_N",
@@ -293,37 +284,9 @@ def read_csv(path: str | os.PathLike, verify: bool = False) -> tuple[list[DragRe
 
 
 def bed_key(cfg: DragConfig) -> str:
-    """Names a settled bed by what it was prepared from (preset, packing, box, fill, seed,
-    contact law): a bed checkpoint is reused only for the same key."""
-    return content_key({"preset": cfg.preset, "packing": cfg.packing,
-                        "footprint_m": list(cfg.footprint), "fill_height_m": cfg.fill_height,
-                        "seed": cfg.seed, "contact": CONTACT_VERSION})
-
-
-def save_bed(bed: Bed, path: str | os.PathLike, key: str) -> None:
-    """Checkpoint a settled bed: ``path`` (npz) and ``<path>.json``, a sealed record of the
-    bed's key and the npz bytes' digest (:mod:`sandfish.integrity`)."""
-    bed.system.save(path, packing=bed.packing, volume_fraction=bed.volume_fraction,
-                    surface_z=bed.surface_z, settle_time=bed.settle_time, bed_key=key)
-    write_sealed(f"{path}.json", {"bed_key": key,
-                                  "npz_sha256": bytes_digest(Path(path).read_bytes())})
-
-
-def load_bed(path: str | os.PathLike, key: str) -> Bed:
-    """A bed checkpoint of :func:`save_bed`, verified: ValueError naming the file if its record
-    is missing or damaged, its bytes changed, or it was prepared for another key."""
-    path = Path(path)
-    try:
-        record = read_sealed(f"{path}.json", expect={"bed_key": key})
-    except IntegrityError as err:
-        raise ValueError(f"bed checkpoint {path} cannot be reused: {err.reason} "
-                         f"({err.path.name}); delete it to prepare the bed again") from None
-    if bytes_digest(path.read_bytes()) != record["npz_sha256"]:
-        raise ValueError(f"bed checkpoint {path} cannot be reused: its bytes changed since it "
-                         "was written; delete it to prepare the bed again")
-    system, m = DemSystem.load(path)
-    return Bed(system, str(m["packing"]), float(m["volume_fraction"]), float(m["surface_z"]),
-               float(m["settle_time"]))
+    """Names the settled bed of ``cfg`` by what it is prepared from
+    (:func:`sandfish.dem.bed.preparation_key`): a bed checkpoint is reused only for it."""
+    return preparation_key(cfg.preset, cfg.packing, cfg.footprint, cfg.fill_height, cfg.seed)
 
 
 def drag_setup(cfg: DragConfig) -> dict[str, str]:
