@@ -223,8 +223,11 @@ def mujoco_rollout_throughput(threads: int, rollouts: int = 4, steps: int = 1000
     return rollouts * steps / (time.perf_counter() - t0)
 
 
-def scene_eta(dts=(2e-5, 1e-4, 2e-4)) -> list[Row]:
+def scene_eta(dts=(2e-5, 5e-5, 1e-4)) -> list[Row]:
     """eta of the tapered sandfish through plain mj_step (the exported scene's loop) at ``dts``.
+
+    Up to 1e-4 s: a Scenario refuses plain mj_step beyond it for the sandfish
+    (:data:`sandfish.scenario.MJ_STEP_MAX_DT`; eta was 17.7 % off at 2e-4 s).
 
     Beside the implicit path's eta at dt = 1e-4 s (1 cycle after 1 of start-up, 2 Hz,
     A/lambda = 0.22, glass-3mm-lp); the note gives the relative change.
