@@ -11,6 +11,7 @@ The inertia-free swimmer (RFT forces with recoil and yaw) is drawn dotted with o
 from __future__ import annotations
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 
@@ -218,6 +219,11 @@ def fig5b(data, quick):
     ax.add_patch(plt.Rectangle((6.5, eta - deta), 1.0, 2 * deta, color="green", alpha=0.5,
                                label="robot experiment, N = 7 (paper)"))
     ax.set_xscale("log")
+    # whole segment counts as tick labels (log-axis minor labels overlap at N = 3, 4)
+    ticks = sorted({int(r["n_segments"]) for r in _rows(data, "robot-n-sim")}) or [7]
+    ax.xaxis.set_major_locator(matplotlib.ticker.FixedLocator(ticks))
+    ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
+    ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%d"))
     ax.set_xlabel("segments N (fixed length)")
     ax.set_ylabel(r"wave efficiency $\eta$")
     ax.set_ylim(0, 1)
