@@ -22,7 +22,6 @@ from pathlib import Path
 import numpy as np
 
 from sandfish.experiments.config import config_from_dict
-from sandfish.experiments.points import UnsupportedParameter
 from sandfish.experiments.runner import KindUnavailable, run_sweep
 from sandfish.experiments.store import write_table
 from sandfish.targets import target
@@ -224,7 +223,7 @@ def run_figure_sweeps(name: str, quick: bool, store, executor=None, progress=Tru
         try:
             res = run_sweep(config, store, executor=executor, progress=progress,
                             allow_failures=True)
-        except (KindUnavailable, UnsupportedParameter) as err:
+        except KindUnavailable as err:
             missing[config.name] = str(err)
             continue
         data[config.name] = res.rows

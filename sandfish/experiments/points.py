@@ -30,14 +30,9 @@ from sandfish.experiments.params import Param
 from sandfish.media import medium_names
 from sandfish.scenario import FIELDS, Scenario, body_defaults
 
-__all__ = ["Kind", "KINDS", "get_kind", "evaluate", "kind_available", "code_fingerprint",
-           "UnsupportedParameter"]
+__all__ = ["Kind", "KINDS", "get_kind", "evaluate", "kind_available", "code_fingerprint"]
 
 _MEDIA = tuple(medium_names())
-
-
-class UnsupportedParameter(ValueError):
-    """A parameter the installed model does not take was set away from its default."""
 
 
 @dataclasses.dataclass(frozen=True)
