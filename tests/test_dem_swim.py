@@ -334,3 +334,39 @@ def test_swim_summary_collects_complete_runs_only(tmp_path):
     assert main([str(a), str(b), "--out", str(out)]) == 0
     assert json.loads(out.read_text()) == records
     assert main([str(c), "--out", str(out)]) == 2
+
+
+def test_a_grain_resting_on_the_body_over_its_joints_is_one_contact():
+    # Grains resting on the straight tapered sandfish's top face (overlap 2e-5 m), one every
+    # 3.4 mm along the body: with the knuckles in place the body feels the same load as with
+    # its boxes alone. Knuckles whose flat ends were coplanar with the top face added one more
+    # contact per knuckle disc under the grain (up to 7 on this body: 8 mm radius, 2.4 mm apart).
+    from sandfish.dem.coupled import Coupling, segment_geoms
+    from sandfish.swim import bare_body
+
+    scenario = Scenario("sandfish", "glass-3mm-lp", shape="tapered")
+    model = bare_body(scenario)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)  # qpos0: straight, head at +x
+    geoms = segment_geoms(model)
+    top = float(np.max(data.geom_xpos[geoms, 2] + model.geom_size[geoms, 2]))
+    x_lo = float(np.min(data.geom_xpos[geoms, 0])) + 0.004
+    x_hi = float(np.max(data.geom_xpos[geoms, 0])) - 0.004
+    xs = np.arange(x_lo, x_hi, 3.4e-3)
+    # over the mid-body, where the height is uniform (the tapered ends are lower)
+    mid = np.abs(xs - 0.5 * (x_lo + x_hi)) < 0.025
+    xs = xs[mid]
+    rad = np.full(len(xs), 1.5e-3)
+    offset = np.array([0.15, 0.05, 0.05])
+    pos = np.stack([xs, np.zeros_like(xs), np.full_like(xs, top + 1.5e-3 - 2e-5)], 1) + offset
+    loads = []
+    for knuckles in (True, False):
+        system = DemSystem("glass-3mm", pos, rad, Box((0, 0, 0), (0.3, 0.1, 0.1),
+                                                      walls=(True,) * 6), gravity=0.0)
+        c = Coupling(model, mujoco.MjData(model), system, geoms, offset, 1, 1,
+                     knuckles=knuckles)
+        c.data.qpos[:] = data.qpos
+        loads.append(c.exchange(None))
+    with_knuckles, boxes_only = loads
+    assert -boxes_only[:, 2].sum() > 0.5 * len(xs) * 1e-3  # every grain pushes down (N)
+    np.testing.assert_allclose(with_knuckles[:, 2].sum(), boxes_only[:, 2].sum(), rtol=1e-12)

@@ -3,7 +3,8 @@
 The segments of the body (the box geoms ``segment_i`` of :mod:`sandfish.models`) are rigid
 intruders of the DEM (:class:`sandfish.dem.intruders.BoxBodies`), and so is a vertical
 cylinder at each joint (the "knuckle": radius the narrower segment's half width, height its
-height, centred on the hinge axis, moving with the segment behind the joint). Without the
+height less :data:`KNUCKLE_INSET` grain radii at each end, centred on the hinge axis, moving
+with the segment behind the joint). Without the
 knuckles the wedge that opens between two boxes on the outer side of a bent joint fills with
 grains that are then crushed as the joint straightens (measured on the tiny robot bed: 2.2 mm
 overlaps, +-83 N between segments 0 and 1 after 0.125 s); the robot's lycra skin and the
@@ -75,11 +76,16 @@ from sandfish.measurement import SwimResult, measure
 from sandfish.scenario import Scenario, place_on_wave
 from sandfish.swim import PoseRecorder, bare_body, servo_targets
 
-__all__ = ["BedSize", "MODES", "RELAX_TIME", "CouplingNumerics", "Coupling", "BedPlan",
+__all__ = ["BedSize", "MODES", "RELAX_TIME", "KNUCKLE_INSET", "CouplingNumerics", "Coupling",
+           "BedPlan",
            "plan_bed", "segment_geoms", "insert_body", "packing_near_bodies", "DemSwim",
            "swim_dem", "mode_table", "drag_segment"]
 
 RELAX_TIME = 0.01  # s, bed re-settling around the body held still (the rod drag's 10 ms)
+# Of the smallest grain radius: deeper than a resting grain's overlap on a face (~1e-5 m in
+# the DEM presets, a few e-3 of a radius), shallow enough that no grain reaches into the
+# joint's gap over the knuckle's end (0.15 mm for 3 mm glass, 0.3 mm for 6 mm plastic).
+KNUCKLE_INSET = 0.1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -199,7 +205,13 @@ class Coupling:
             if model.jnt_bodyid[jid] != self.bodies[i + 1]:
                 raise ValueError(f"joint_{i} must sit in the body of segment_{i + 1}")
         kn = np.arange(len(self.joints))
-        knuckle_half = np.stack([np.minimum(size[kn, 2], size[kn + 1, 2]),
+        # the knuckle's flat ends sit KNUCKLE_INSET grain radii inside the segments' top and
+        # bottom faces: coplanar, a grain resting on the body over a joint touched every
+        # knuckle whose disc lies under it as well as the segment, each with the same overlap
+        # (the tapered sandfish's knuckles, 8 mm in radius 2.4 mm apart: up to 7 of them and
+        # two segments, 9 times the one contact's force)
+        inset = KNUCKLE_INSET * float(np.min(system.rad)) if system.n else 0.0
+        knuckle_half = np.stack([np.minimum(size[kn, 2], size[kn + 1, 2]) - inset,
                                  np.minimum(size[kn, 1], size[kn + 1, 1]),
                                  np.minimum(size[kn, 1], size[kn + 1, 1])], axis=1
                                 ).reshape(-1, 3)
