@@ -464,7 +464,7 @@ class DemSwim:
         self.data = mujoco.MjData(self.model)
         self.geoms = segment_geoms(self.model)
         self.recorder = PoseRecorder(self.model, sc)
-        self.records = {k: [] for k in ("time", "psi", "depth", "velocity", "force")}
+        self.records = {k: [] for k in ("time", "psi", "depth", "velocity", "force", "axis")}
         self.t_wall0 = time.perf_counter()
         self.wall_before = 0.0
         self.sample = 0
@@ -539,6 +539,8 @@ class DemSwim:
         self.records["depth"].append(self.surface_z - centers[:, 2])
         self.records["velocity"].append(vel)
         self.records["force"].append(load[:, :3].copy())
+        self.records["axis"].append(axis[:, :2] / np.maximum(
+            np.linalg.norm(axis[:, :2], axis=1), 1e-300)[:, None])
 
     def run(self, stop_after: int | None = None, checkpoint_every: int = 1) -> bool:
         """Advance sample by sample to the end (or ``stop_after`` samples in all, to test a
@@ -637,7 +639,8 @@ class DemSwim:
         """Per sampled exchange (T) and segment (M): ``time`` (T,), ``psi`` (T, M; rad, angle
         between the segment's horizontal velocity and its axis, NaN at rest), ``depth`` (T, M;
         m below the free surface), ``velocity`` (T, M, 3; m/s), ``force`` (T, M, 3; N, the
-        DEM's force on the segment over the exchange). World frame."""
+        DEM's force on the segment over the exchange), ``axis`` (T, M, 2; the unit horizontal
+        direction of the segment's long axis, snout-ward). World frame."""
         return {k: np.array(v) for k, v in self.records.items()}
 
     def result(self) -> tuple[SwimResult, dict]:
