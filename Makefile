@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test test-all bench lint reproduce reproduce-quick reproduce-dem reproduce-rft3d clean \
+.PHONY: install demo test test-all bench lint reproduce reproduce-quick reproduce-dem reproduce-rft3d reproduce-dem-swim clean \
 	system-deps
 
 install: $(STAMP)
@@ -46,6 +46,11 @@ reproduce-quick: $(STAMP)
 # DEM rod drags (user mode, LP and CP), eq. 20 refits, eta: docs/dem/ (resumable in out/dem)
 reproduce-rft3d: $(STAMP)
 	$(BIN)/python -m sandfish.experiments.rft3d_report --out docs/rft3d/summary.json
+
+# the body swimming in the DEM (user mode, hours per point, resumable in out/dem-swim):
+# docs/dem/swim-runs, swim-summary.json, swim-report.json; then `make reproduce` renders it
+reproduce-dem-swim: $(STAMP)
+	$(BIN)/python -m sandfish.experiments.dem_swim_report --work out/dem-swim
 
 reproduce-dem: $(STAMP)
 	$(BIN)/python -m sandfish.dem.reproduce --work out/dem --out docs/dem

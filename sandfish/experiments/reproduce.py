@@ -12,6 +12,9 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from sandfish.experiments.config import config_from_dict
+from sandfish.experiments.dem_swim_report import SWIM_REPORT
+from sandfish.experiments.dem_swim_report import load_report as load_swim_report
+from sandfish.experiments.dem_swim_report import markdown as dem_swim_markdown
 from sandfish.experiments.figures import (
     DIVE_ANGLE_DEG,
     DIVE_HEAD_STRESS,
@@ -158,7 +161,10 @@ def reproduce(*, quick: bool = False, store="out/store", figures_dir="docs/figur
     if dem_summary is None:
         dem_summary = Path(out).resolve().parent / DEM_SUMMARY
     results = compute(data, load_dem_summary(dem_summary))
-    rft3d = load_rft3d_summary(Path(out).resolve().parent / RFT3D_SUMMARY)
+    root = Path(out).resolve().parent
+    rft3d = load_rft3d_summary(root / RFT3D_SUMMARY)
+    swim = load_swim_report(root / SWIM_REPORT)
     text = render(judge(results), summary=_summary(results, times),
-                  meta=_meta(quick, timing, missing), extra=rft3d_markdown(rft3d))
+                  meta=_meta(quick, timing, missing),
+                  extra=rft3d_markdown(rft3d) + dem_swim_markdown(swim))
     return write_text_atomic(out, text)

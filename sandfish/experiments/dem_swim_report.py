@@ -1,0 +1,317 @@
+"""The paper's numerical model, measured: REPRODUCTION.md's DEM-swimming section.
+
+``make reproduce-dem-swim`` (``python -m sandfish.experiments.dem_swim_report``) runs every
+point of :data:`POINTS` that has no finished run (``sandfish dem swim`` in ``user`` mode, one
+folder per point under ``--work``, resumable from its checkpoints; hours each on one core),
+copies each finished run's ``result.json`` and ``segments.npz`` into ``docs/dem/swim-runs/``,
+and writes ``docs/dem/swim-summary.json`` (:mod:`sandfish.dem.swim_summary`) and
+``docs/dem/swim-report.json``. ``--report-only`` skips the runs and reports what is there.
+
+Per run the report holds the DEM eta beside four MuJoCo-RFT etas of the same scenario at the
+same depth (:func:`sandfish.swim.simulate`), which split the RFT's overshoot into its causes:
+
+1. ``rft_eta``: table S3's rod law (the paper's RFT);
+2. ``rft_dem_rod_eta``: the law fitted to the project's own DEM rod drags in an undisturbed
+   bed (``docs/dem/user-<packing>-medium.json``, 3 mm glass only): what our medium changes;
+3. ``rft_swim_law_eta``: the law refitted to this run's own segment forces
+   (:func:`sandfish.dem.swim_law.fit_swim_law`): what a local law can do at best, the grains
+   as the swimming body found them;
+4. ``held_out``: the law fitted to another run in the same medium applied to this one: the
+   correction proposed, judged on points it was not fitted to.
+
+and the locality numbers of :func:`sandfish.dem.locality.compare_with_rod_law` (DEM force
+magnitude over the rod law's per segment, head against tail, and their directions). Where the
+tapered sandfish has runs at two frequencies, eta also comes from the slope of v_x / lambda
+against f, as the paper measured it (section 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sandfish.dem.locality import compare_with_rod_law
+from sandfish.dem.swim_law import fit_swim_law
+from sandfish.dem.swim_summary import collect
+from sandfish.io import atomic_path, write_json_atomic
+from sandfish.media import medium_from_dict
+from sandfish.scenario import Scenario
+from sandfish.targets import Target, target
+
+__all__ = ["POINTS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_SUMMARY", "Point", "paper_target",
+           "run_point", "measure", "markdown", "load_report", "main"]
+
+#: Relative to the repository root.
+SWIM_RUNS = Path("docs") / "dem" / "swim-runs"
+SWIM_REPORT = Path("docs") / "dem" / "swim-report.json"
+SWIM_SUMMARY = Path("docs") / "dem" / "swim-summary.json"
+_DEM_ROD_MEDIA = {"glass-3mm-lp": Path("docs") / "dem" / "user-lp-medium.json",
+                  "glass-3mm-cp": Path("docs") / "dem" / "user-cp-medium.json"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Point:
+    """One DEM-swimming run of the table: a name (its folder) and its scenario's fields.
+    Every point swims 1 start-up and 2 measured cycles, 24 samples per cycle, in ``user`` mode
+    at the model's burial depth (:mod:`sandfish.dem.coupled`)."""
+
+    name: str
+    body: str
+    medium: str
+    a_over_lambda: float
+    frequency: float
+    shape: str | None = None
+    n_segments: int | None = None
+
+    def scenario(self) -> Scenario:
+        return Scenario(self.body, self.medium, self.a_over_lambda, self.frequency, cycles=2.0,
+                        transient_cycles=1.0, shape=self.shape, n_segments=self.n_segments,
+                        samples_per_cycle=24)
+
+
+# Ref: section 4.1 (sandfish: A/lambda 0.22, xi 1, LP and CP, 2 and 4 Hz in the paper's slope)
+# and section 4.2 (robot: 6 mm plastic, A/lambda 0.2; N = 7 at 0.5 Hz as figure 5a, N = 15 and
+# 30 at the frequency of the segment-number sweep, figure 5b).
+POINTS: tuple[Point, ...] = (
+    Point("sandfish-tapered-lp-2hz", "sandfish", "glass-3mm-lp", 0.22, 2.0, "tapered", 50),
+    Point("sandfish-tapered-lp-4hz", "sandfish", "glass-3mm-lp", 0.22, 4.0, "tapered", 50),
+    Point("sandfish-uniform-lp-2hz", "sandfish", "glass-3mm-lp", 0.22, 2.0, "uniform", 50),
+    Point("sandfish-uniform-lp-4hz", "sandfish", "glass-3mm-lp", 0.22, 4.0, "uniform", 50),
+    Point("sandfish-tapered-cp-2hz", "sandfish", "glass-3mm-cp", 0.22, 2.0, "tapered", 50),
+    Point("sandfish-tapered-cp-4hz", "sandfish", "glass-3mm-cp", 0.22, 4.0, "tapered", 50),
+    Point("robot-n7", "robot", "plastic-6mm", 0.2, 0.5, None, 7),
+    Point("robot-n15", "robot", "plastic-6mm", 0.2, target("robot.n_sweep_frequency").value,
+          None, 15),
+    Point("robot-n30", "robot", "plastic-6mm", 0.2, target("robot.n_sweep_frequency").value,
+          None, 30),
+)
+
+
+def paper_target(body: str, shape: str | None, medium: str, n_segments: int) -> Target | None:
+    """The paper's DEM-coupled eta for a run of the table (section 4), None where it gives
+    none (the sandfish in CP: only the RFT's, table 1)."""
+    if body == "robot":
+        return target("robot.eta_simulation" if n_segments < target("robot.plateau_segments")
+                      .value else "robot.eta_plateau")
+    if medium != "glass-3mm-lp":
+        return None
+    return target("sim.eta_tapered" if shape == "tapered" else "sim.eta_flat_head")
+
+
+def run_point(point: Point, work: Path, progress: bool = True) -> Path:
+    """Run (or resume, or find finished) ``point`` in ``work / point.name``: its folder holds
+    ``result.json`` and ``segments.npz`` as ``sandfish dem swim --out`` leaves them."""
+    from sandfish.dem.coupled import DemSwim
+    from sandfish.swim import simulate
+
+    out = Path(work) / point.name
+    result = out / "result.json"
+    if result.is_file() and json.loads(result.read_text()).get("complete"):
+        return out
+    out.mkdir(parents=True, exist_ok=True)
+    run = DemSwim(point.scenario(), "user", out=out, progress=progress)
+    complete = run.run()
+    res, extra = run.result()
+    with atomic_path(out / "segments.npz") as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **run.segment_records())
+    sc = run.scenario
+    rft = simulate(sc)
+    write_json_atomic(result, {**res.metrics(), **extra, "rft_eta": rft.eta, "rft_v_x": rft.v_x,
+                               "complete": complete, "samples": run.sample, "body": sc.body,
+                               "shape": sc.shape, "medium": sc.medium_name,
+                               "a_over_lambda": sc.a_over_lambda, "frequency": sc.frequency,
+                               "n_segments": sc.n_segments})
+    return out
+
+
+def _point_of(result: dict) -> Point:
+    for p in POINTS:
+        if (p.body == result["body"] and p.medium == result["medium"]
+                and p.frequency == result["frequency"] and p.a_over_lambda
+                == result["a_over_lambda"] and p.scenario().n_segments == result["n_segments"]
+                and (p.body == "robot" or p.shape == result["shape"])):
+            return p
+    raise ValueError(f"no point of the table matches the run {result['body']} "
+                     f"{result.get('shape')} {result['medium']} {result['frequency']} Hz")
+
+
+def _load_run(folder: Path) -> tuple[Point, dict, dict]:
+    result = json.loads((folder / "result.json").read_text())
+    with np.load(folder / "segments.npz", allow_pickle=False) as z:
+        records = {k: z[k] for k in z.files}
+    return _point_of(result), result, records
+
+
+def _swim_eta(scenario: Scenario, medium) -> float:
+    from sandfish.swim import simulate
+
+    return float(simulate(scenario.replace(medium=medium)).eta)
+
+
+def _finite(x):
+    return None if x is None or not np.isfinite(x) else float(x)
+
+
+def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> dict:
+    """The report of the finished runs in ``runs_dir`` (module docstring)."""
+    t0 = time.perf_counter()
+    folders = sorted(p.parent for p in Path(runs_dir).glob("*/result.json"))
+    runs = [_load_run(f) for f in folders]
+    entries, laws = [], {}
+    for point, result, records in runs:
+        sc = point.scenario().replace(depth=result["depth"])
+        law = fit_swim_law(records, sc)
+        laws[point.name] = law
+        loc = compare_with_rod_law(records, sc)
+        dem_rod = _DEM_ROD_MEDIA.get(sc.medium_name)
+        dem_rod_eta = None
+        if dem_rod is not None and (Path(root) / dem_rod).is_file():
+            med = medium_from_dict(json.loads((Path(root) / dem_rod).read_text()))
+            dem_rod_eta = _swim_eta(sc, med)
+        entries.append({
+            "name": point.name, "body": sc.body, "shape": sc.shape, "medium": sc.medium_name,
+            "n_segments": sc.n_segments, "a_over_lambda": sc.a_over_lambda,
+            "frequency": sc.frequency, "depth": sc.depth, "eta": result["eta"],
+            "v_x": result["v_x"], "lambda": result["lambda"], "rft_eta": result["rft_eta"],
+            "rft_dem_rod_eta": dem_rod_eta, "rft_swim_law_eta": _swim_eta(sc, law.medium),
+            "swim_law": law.as_dict(), "grains": result["grains"],
+            "footprint_m": result["footprint_m"], "fill_height_m": result["fill_height_m"],
+            "packing_near_body": result["packing_near_body"],
+            "bed_volume_fraction": result["bed_volume_fraction"],
+            "wall_time_s": result["wall_time_s"], "steps": result["steps"],
+            "momentum_residual": result["momentum_residual"],
+            "locality": {"magnitude_ratio": [_finite(x) for x in loc.magnitude_ratio],
+                         "angle_rft": [_finite(x) for x in loc.angle_rft],
+                         "angle_dem": [_finite(x) for x in loc.angle_dem],
+                         "head_over_tail": _finite(loc.head_over_tail)},
+            "held_out": [],
+        })
+    for entry, (point, result, _) in zip(entries, runs, strict=True):
+        sc = point.scenario().replace(depth=result["depth"])
+        for other, law in laws.items():
+            if other != point.name and law.medium.grains == sc.medium.grains and (
+                    law.medium.volume_fraction == sc.medium.volume_fraction):
+                eta = _swim_eta(sc, law.medium)
+                entry["held_out"].append({"fitted_on": other, "eta": eta,
+                                          "error": eta / entry["eta"] - 1.0})
+    slopes = []
+    for shape in ("tapered", "uniform"):
+        for medium in ("glass-3mm-lp", "glass-3mm-cp"):
+            rows = [e for e in entries if e["body"] == "sandfish" and e["shape"] == shape
+                    and e["medium"] == medium]
+            if len({e["frequency"] for e in rows}) >= 2:
+                f = np.array([e["frequency"] for e in rows])
+                v_over_lam = np.array([e["v_x"] / e["lambda"] for e in rows])
+                slopes.append({"shape": shape, "medium": medium, "frequencies": f.tolist(),
+                               "eta_slope": float(np.polyfit(f, v_over_lam, 1)[0])})
+    done = {e["name"] for e in entries}
+    return {"runs": entries, "eta_slope": slopes,
+            "not_run": [p.name for p in POINTS if p.name not in done],
+            "wall_time_s": time.perf_counter() - t0}
+
+
+def load_report(path) -> dict | None:
+    """The report at ``path``, or None where there is none."""
+    p = Path(path)
+    return json.loads(p.read_text()) if p.is_file() else None
+
+
+def _f(x, d=3) -> str:
+    return "-" if x is None else f"{round(x, d) + 0.0:.{d}f}"
+
+
+def markdown(report: dict | None) -> list[str]:
+    """REPRODUCTION.md's DEM-swimming section (Markdown lines; empty without a report)."""
+    if not report or not report["runs"]:
+        return []
+    out = ["## DEM swimming: the paper's numerical model", "",
+           "The MuJoCo body swims inside the project's DEM bed (`sandfish dem swim`, "
+           "`sandfish.dem.coupled`; `make reproduce-dem-swim` runs the points and writes "
+           f"`{SWIM_REPORT.as_posix()}`). 1 start-up and 2 measured cycles, `user` beds, the "
+           "body at the model's burial depth. The RFT columns swim the same scenario at the "
+           "same depth through `simulate`: with table S3's law, with the law of the project's "
+           "DEM rod drags (3 mm glass), and with the law refitted to the run's own segment "
+           "forces (`sandfish.dem.swim_law`).", "",
+           "| run | grains | wall (s) | DEM eta | paper | RFT, table S3 | RFT, DEM rod law "
+           "| RFT, own swim law | RFT, swim law of another run (error) |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for e in report["runs"]:
+        paper_eta = paper_target(e["body"], e["shape"], e["medium"], e["n_segments"])
+        paper = "-" if paper_eta is None else paper_eta.quote()
+        held = "; ".join(f"{h['eta']:.3f} from {h['fitted_on']} ({100 * h['error']:+.0f} %)"
+                         for h in e["held_out"]) or "-"
+        out.append(f"| {e['name']} | {e['grains']:,} | {e['wall_time_s']:.0f} | "
+                   f"{_f(e['eta'])} | {paper} | {_f(e['rft_eta'])} | "
+                   f"{_f(e['rft_dem_rod_eta'])} | {_f(e['rft_swim_law_eta'])} | {held} |")
+    out.append("")
+    for s in report["eta_slope"]:
+        out.append(f"Slope of v_x / lambda against f ({s['shape']}, {s['medium']}, "
+                   f"{', '.join(f'{f:g}' for f in s['frequencies'])} Hz): eta = "
+                   f"{s['eta_slope']:.3f}.")
+    out += ["", "### The force law the swimming body meets (per segment, DEM over the rod law)",
+            "", "| run | |F_DEM| / |F_rod|, head .. tail (quartiles of the body) | front "
+            "quarter / back quarter | angle from -v, DEM (rad, head .. tail) | rod law "
+            "| swim law: F_perp, F_par over table S3's | cap factor |",
+            "|---|---|---|---|---|---|---|"]
+    for e in report["runs"]:
+        loc = e["locality"]
+        ratio = np.array([np.nan if x is None else x for x in loc["magnitude_ratio"]])
+        quarters = [np.nanmean(q) for q in np.array_split(ratio, 4)]
+        ang_d = np.array([np.nan if x is None else x for x in loc["angle_dem"]])
+        ang_r = np.array([np.nan if x is None else x for x in loc["angle_rft"]])
+        q = max(1, ang_d.size // 4)
+        law = e["swim_law"]
+        out.append(f"| {e['name']} | {', '.join(f'{x:.2f}' for x in quarters)} | "
+                   f"{_f(loc['head_over_tail'], 2)} | {np.nanmean(ang_d[:q]):.2f} .. "
+                   f"{np.nanmean(ang_d[-q:]):.2f} | {np.nanmean(ang_r[:q]):.2f} .. "
+                   f"{np.nanmean(ang_r[-q:]):.2f} | "
+                   f"{law['perp_ratio']:.2f}, {law['par_ratio']:.2f} | {law['cap_factor']:.2f} |")
+    if report["not_run"]:
+        out += ["", f"Not run yet: {', '.join(report['not_run'])}."]
+    return out + [""]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m sandfish.experiments.dem_swim_report",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("--work", default="out/dem-swim", help="run folders (resumable)")
+    parser.add_argument("--points", nargs="*", default=None,
+                        help=f"names of the points to run (default all: "
+                             f"{', '.join(p.name for p in POINTS)})")
+    parser.add_argument("--report-only", action="store_true",
+                        help="run nothing: report the runs in docs/dem/swim-runs")
+    args = parser.parse_args(argv)
+    names = {p.name for p in POINTS}
+    chosen = names if args.points is None else set(args.points)
+    unknown = chosen - names
+    if unknown:
+        print(f"dem_swim_report: error: unknown points {', '.join(sorted(unknown))} (allowed: "
+              f"{', '.join(sorted(names))})", file=sys.stderr)
+        return 2
+    if not args.report_only:
+        for point in POINTS:
+            if point.name in chosen:
+                folder = run_point(point, Path(args.work))
+                dest = SWIM_RUNS / point.name
+                dest.mkdir(parents=True, exist_ok=True)
+                for name in ("result.json", "segments.npz"):
+                    with atomic_path(dest / name) as tmp:
+                        shutil.copyfile(folder / name, tmp)
+    runs = sorted(p.parent for p in SWIM_RUNS.glob("*/result.json"))
+    write_json_atomic(SWIM_SUMMARY, collect(runs))
+    report = measure(SWIM_RUNS)
+    write_json_atomic(SWIM_REPORT, report)
+    print(f"{len(report['runs'])} runs -> {SWIM_SUMMARY}, {SWIM_REPORT}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

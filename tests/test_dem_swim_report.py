@@ -1,0 +1,77 @@
+"""REPRODUCTION.md's DEM-swimming report (sandfish.experiments.dem_swim_report), on run folders
+whose segment records a known law wrote (sandfish.dem.swim_law.law_records): the refitted law
+must swim as that law does, held out or not, and the paper's numbers come from the targets."""
+
+import json
+
+import numpy as np
+import pytest
+
+from sandfish.dem.swim_law import law_records
+from sandfish.experiments import dem_swim_report as report_module
+from sandfish.experiments.dem_swim_report import POINTS, markdown, measure, paper_target
+from sandfish.swim import simulate
+from sandfish.targets import target
+
+
+def _fake_run(folder, point, depth, v_over_lambda, seed):
+    sc = point.scenario().replace(depth=depth)
+    rng = np.random.default_rng(seed)
+    m = sc.n_segments
+    t = 1.0 / sc.frequency + 0.01 * np.arange(30)  # after the start-up cycle
+    heading = rng.uniform(-np.pi, np.pi, (30, m))
+    axis = np.stack([np.cos(heading), np.sin(heading)], -1)
+    vel = np.zeros((30, m, 3))
+    vel[..., 0] = rng.uniform(0.01, 0.1, (30, m))
+    vel[..., 1] = rng.uniform(-0.1, 0.1, (30, m))
+    records = law_records(sc, t, axis, vel, np.full((30, m), depth))
+    folder.mkdir(parents=True)
+    np.savez(folder / "segments.npz", **records)
+    lam = 0.1
+    result = {"body": sc.body, "shape": sc.shape, "medium": sc.medium_name,
+              "n_segments": sc.n_segments, "a_over_lambda": sc.a_over_lambda,
+              "frequency": sc.frequency, "mode": "user", "eta": 0.5, "rft_eta": 0.69,
+              "grains": 1000, "wall_time_s": 1.0, "depth": depth, "samples": 72,
+              "momentum_residual": 1e-14, "complete": True, "v_x": v_over_lambda * lam,
+              "lambda": lam, "footprint_m": [0.1, 0.1], "fill_height_m": 0.1,
+              "packing_near_body": 0.55, "bed_volume_fraction": 0.61, "steps": 10}
+    (folder / "result.json").write_text(json.dumps(result))
+    return sc
+
+
+def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
+    by_name = {p.name: p for p in POINTS}
+    sc2 = _fake_run(tmp_path / "a", by_name["sandfish-tapered-lp-2hz"], 0.05, 0.55 * 2.0, 0)
+    _fake_run(tmp_path / "b", by_name["sandfish-tapered-lp-4hz"], 0.05, 0.55 * 4.0, 1)
+    report = measure(tmp_path, root=tmp_path)
+    runs = {e["name"]: e for e in report["runs"]}
+    assert set(runs) == {"sandfish-tapered-lp-2hz", "sandfish-tapered-lp-4hz"}
+    reference = simulate(sc2).eta  # table S3's law, the law that wrote the records
+    entry = runs["sandfish-tapered-lp-2hz"]
+    assert entry["rft_swim_law_eta"] == pytest.approx(reference, rel=1e-4)
+    (held,) = entry["held_out"]
+    assert held["fitted_on"] == "sandfish-tapered-lp-4hz"
+    assert held["eta"] == pytest.approx(reference, rel=1e-4)
+    assert held["error"] == pytest.approx(held["eta"] / 0.5 - 1.0)
+    assert entry["swim_law"]["perp_ratio"] == pytest.approx(1.0, rel=1e-5)
+    assert entry["rft_dem_rod_eta"] is None  # no docs/dem medium under tmp_path
+    (slope,) = report["eta_slope"]
+    assert slope["eta_slope"] == pytest.approx(0.55)
+    assert "robot-n7" in report["not_run"]
+    text = "\n".join(markdown(report))
+    assert target("sim.eta_tapered").quote() in text and "sandfish-tapered-lp-4hz" in text
+    assert "Not run yet" in text
+
+
+def test_paper_targets_of_the_table():
+    assert paper_target("sandfish", "tapered", "glass-3mm-lp", 50).key == "sim.eta_tapered"
+    assert paper_target("sandfish", "uniform", "glass-3mm-lp", 50).key == "sim.eta_flat_head"
+    assert paper_target("sandfish", "tapered", "glass-3mm-cp", 50) is None
+    assert paper_target("robot", None, "plastic-6mm", 7).key == "robot.eta_simulation"
+    assert paper_target("robot", None, "plastic-6mm", 30).key == "robot.eta_plateau"
+    assert markdown(None) == [] and markdown({"runs": []}) == []
+
+
+def test_unknown_points_exit_2(capsys):
+    assert report_module.main(["--points", "robot-n99", "--report-only"]) == 2
+    assert "robot-n99" in capsys.readouterr().err
