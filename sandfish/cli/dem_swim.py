@@ -3,10 +3,6 @@ the same scenario through the RFT (:func:`sandfish.swim.simulate`)."""
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
-
 from sandfish.cli import strict_json
 from sandfish.media import medium_names
 
@@ -43,11 +39,13 @@ def register_swim(sub) -> None:
     s.set_defaults(func=dem_swim_command)
 
 
+def _fmt(value, spec: str) -> str:
+    return "n/a" if value is None else format(value, spec)
+
+
 def dem_swim_command(args) -> int:
     from sandfish.dem.coupled import CouplingNumerics, DemSwim
-    from sandfish.io import write_json_atomic
     from sandfish.scenario import Scenario
-    from sandfish.swim import simulate
 
     sc = Scenario(args.body, args.medium, args.a_over_lambda, args.frequency,
                   cycles=args.cycles, transient_cycles=args.transient_cycles,
@@ -57,23 +55,14 @@ def dem_swim_command(args) -> int:
     numerics = CouplingNumerics(args.dem_dt, args.mujoco_dt, args.exchange_interval)
     run = DemSwim(sc, args.mode, depth=args.depth, numerics=numerics, out=args.out,
                   progress=not args.quiet, resume=not args.no_resume)
-    complete = run.run(stop_after=args.stop_after)
-    res, extra = run.result()
-    rft = simulate(run.scenario)
-    records = run.segment_records()
-    np.savez(f"{args.out}/segments.npz", **records)
-    out = {**res.metrics(), **extra, "rft_eta": rft.eta, "rft_v_x": rft.v_x,
-           "complete": complete, "samples": run.sample, "body": sc.body, "shape": sc.shape,
-           "medium": sc.medium_name, "a_over_lambda": sc.a_over_lambda,
-           "frequency": sc.frequency, "n_segments": sc.n_segments}
-    out = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-           for k, v in out.items()}
-    write_json_atomic(f"{args.out}/result.json", out)
+    run.run(stop_after=args.stop_after)
+    out = run.write_results()
     if args.json:
         print(strict_json.dumps(out, "dem swim", sort_keys=True))
     else:
-        print(f"{sc.body} in {sc.medium_name} ({args.mode}, {extra['grains']} grains): "
-              f"eta = {res.eta:.3f} (RFT {rft.eta:.3f}), v_x = {res.v_x * 100:.2f} cm/s, "
-              f"{extra['steps']} DEM steps, {extra['wall_time_s']:.0f} s, momentum residual "
-              f"{extra['momentum_residual']:.2g} N -> {args.out}")
+        print(f"{sc.body} in {sc.medium_name} ({args.mode}, {out['grains']} grains): "
+              f"eta = {_fmt(out['eta'], '.3f')} (RFT {_fmt(out['rft_eta'], '.3f')}), v_x = "
+              f"{_fmt(out['v_x'], '.4f')} m/s, {out['steps']} DEM steps, "
+              f"{out['wall_time_s']:.0f} s, momentum residual {out['momentum_residual']:.2g} N "
+              f"-> {args.out}")
     return 0

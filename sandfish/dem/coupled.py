@@ -71,7 +71,7 @@ from sandfish.dem.bed import (
 from sandfish.dem.engine import DemSystem
 from sandfish.dem.intruders import SHAPE_BOX, SHAPE_CYLINDER, closest_on_intruder
 from sandfish.dem.presets import get_preset
-from sandfish.io import atomic_path
+from sandfish.io import atomic_path, write_json_atomic
 from sandfish.measurement import SwimResult, measure
 from sandfish.scenario import Scenario, place_on_wave
 from sandfish.swim import PoseRecorder, bare_body, servo_targets
@@ -665,6 +665,38 @@ class DemSwim:
                  "dem_dt": self.dem_dt, "mujoco_dt": float(self.model.opt.timestep),
                  "exchange_interval": c.interval}
         return res, extra
+
+
+    def report(self) -> dict:
+        """The run as ``sandfish dem swim --json`` prints it: the measured metrics
+        (:meth:`result`), the DEM's numbers, ``rft_eta`` and ``rft_v_x`` (the same scenario at
+        the same depth through :func:`sandfish.swim.simulate`), ``complete``, ``samples`` and
+        the scenario's body, shape, medium, A/lambda, frequency and N. Non-finite numbers are
+        None (strict JSON)."""
+        from sandfish.swim import simulate
+
+        res, extra = self.result()
+        sc = self.scenario
+        rft = simulate(sc)
+        out = {**res.metrics(), **extra, "rft_eta": rft.eta, "rft_v_x": rft.v_x,
+               "complete": self.sample >= self.n_samples, "samples": self.sample,
+               "body": sc.body, "shape": sc.shape, "medium": sc.medium_name,
+               "a_over_lambda": sc.a_over_lambda, "frequency": sc.frequency,
+               "n_segments": sc.n_segments}
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                for k, v in out.items()}
+
+    def write_results(self) -> dict:
+        """Write :meth:`report` as ``result.json`` and the segment records as ``segments.npz``
+        into ``out`` (each atomically: a reader never sees half a file); returns the report."""
+        if self.out is None:
+            raise ValueError("this run has no out folder to write its results to")
+        with atomic_path(self.out / "segments.npz") as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, **self.segment_records())
+        report = self.report()
+        write_json_atomic(self.out / "result.json", report)
+        return report
 
 
 def swim_dem(scenario: Scenario, mode: str = "tiny", *, depth: float | None = None,

@@ -109,7 +109,6 @@ def run_point(point: Point, work: Path, progress: bool = True) -> Path:
     """Run (or resume, or find finished) ``point`` in ``work / point.name``: its folder holds
     ``result.json`` and ``segments.npz`` as ``sandfish dem swim --out`` leaves them."""
     from sandfish.dem.coupled import DemSwim
-    from sandfish.swim import simulate
 
     out = Path(work) / point.name
     result = out / "result.json"
@@ -117,18 +116,8 @@ def run_point(point: Point, work: Path, progress: bool = True) -> Path:
         return out
     out.mkdir(parents=True, exist_ok=True)
     run = DemSwim(point.scenario(), "user", out=out, progress=progress)
-    complete = run.run()
-    res, extra = run.result()
-    with atomic_path(out / "segments.npz") as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **run.segment_records())
-    sc = run.scenario
-    rft = simulate(sc)
-    write_json_atomic(result, {**res.metrics(), **extra, "rft_eta": rft.eta, "rft_v_x": rft.v_x,
-                               "complete": complete, "samples": run.sample, "body": sc.body,
-                               "shape": sc.shape, "medium": sc.medium_name,
-                               "a_over_lambda": sc.a_over_lambda, "frequency": sc.frequency,
-                               "n_segments": sc.n_segments})
+    run.run()
+    run.write_results()
     return out
 
 
