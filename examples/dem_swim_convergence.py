@@ -47,11 +47,13 @@ def main() -> None:
             ")", "")
         d.mkdir(parents=True, exist_ok=True)
         if (out / "bed.npz").exists() and not (d / "bed.npz").exists():
-            shutil.copy(out / "bed.npz", d / "bed.npz")
+            for name_ in ("bed.npz", "bed.npz.json"):  # the bed and its sealed record
+                shutil.copy(out / name_, d / name_)
         run = DemSwim(SCENARIO, "tiny", numerics=numerics, out=d)
         run.run()
         if not (out / "bed.npz").exists():
-            shutil.copy(d / "bed.npz", out / "bed.npz")
+            for name_ in ("bed.npz", "bed.npz.json"):
+                shutil.copy(d / name_, out / name_)
         res, extra = run.result()
         force = run.segment_records()["force"]
         rows[name] = {"dx_m": float(res.com[-1, 0] - res.com[0, 0]), "v_x": res.v_x,
