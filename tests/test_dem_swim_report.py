@@ -7,9 +7,16 @@ import json
 import numpy as np
 import pytest
 
+from sandfish.dem.fit import load_medium
 from sandfish.dem.swim_law import law_records
 from sandfish.experiments import dem_swim_report as report_module
-from sandfish.experiments.dem_swim_report import POINTS, markdown, measure, paper_target
+from sandfish.experiments.dem_swim_report import (
+    POINTS,
+    SWIM_LAW_MEDIUM,
+    markdown,
+    measure,
+    paper_target,
+)
 from sandfish.swim import simulate
 from sandfish.targets import target
 
@@ -61,6 +68,10 @@ def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
     text = "\n".join(markdown(report))
     assert target("sim.eta_tapered").quote() in text and "sandfish-tapered-lp-4hz" in text
     assert "Not run yet" in text
+    # the refitted law as a medium file for `sandfish swim --medium-file`
+    saved = load_medium(tmp_path / "a" / SWIM_LAW_MEDIUM)
+    np.testing.assert_allclose(saved.side.as_tuple(), sc2.medium.side.as_tuple(), rtol=1e-5,
+                               atol=1e-6)
 
 
 def test_paper_targets_of_the_table():

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sandfish.dem.fit import save_medium
 from sandfish.dem.locality import compare_with_rod_law
 from sandfish.dem.swim_law import fit_swim_law
 from sandfish.dem.swim_summary import collect
@@ -45,13 +46,15 @@ from sandfish.media import medium_from_dict
 from sandfish.scenario import Scenario
 from sandfish.targets import Target, target
 
-__all__ = ["POINTS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_SUMMARY", "Point", "paper_target",
-           "run_point", "measure", "markdown", "load_report", "main"]
+__all__ = ["POINTS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_SUMMARY", "SWIM_LAW_MEDIUM", "Point",
+           "paper_target", "run_point", "measure", "markdown", "load_report", "main"]
 
 #: Relative to the repository root.
 SWIM_RUNS = Path("docs") / "dem" / "swim-runs"
 SWIM_REPORT = Path("docs") / "dem" / "swim-report.json"
 SWIM_SUMMARY = Path("docs") / "dem" / "swim-summary.json"
+#: Each run folder's refitted medium (:func:`sandfish.dem.fit.save_medium` JSON).
+SWIM_LAW_MEDIUM = "swim-law-medium.json"
 _DEM_ROD_MEDIA = {"glass-3mm-lp": Path("docs") / "dem" / "user-lp-medium.json",
                   "glass-3mm-cp": Path("docs") / "dem" / "user-cp-medium.json"}
 
@@ -155,10 +158,13 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> dict:
     folders = sorted(p.parent for p in Path(runs_dir).glob("*/result.json"))
     runs = [_load_run(f) for f in folders]
     entries, laws = [], {}
-    for point, result, records in runs:
+    for folder, (point, result, records) in zip(folders, runs, strict=True):
         sc = point.scenario().replace(depth=result["depth"])
         law = fit_swim_law(records, sc)
         laws[point.name] = law
+        # the correction, at RFT cost: `sandfish swim --medium-file <run>/swim-law-medium.json`
+        save_medium(folder / SWIM_LAW_MEDIUM, law.medium,
+                    fitted_to=f"the DEM swim {point.name} (sandfish.dem.swim_law.fit_swim_law)")
         loc = compare_with_rod_law(records, sc)
         dem_rod = _DEM_ROD_MEDIA.get(sc.medium_name)
         dem_rod_eta = None
