@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 
-TOPICS = ("rft", "granular", "dem", "sweep", "envs", "native", "rft3d")
+TOPICS = ("rft", "granular", "dem", "dem_swim", "sweep", "envs", "native", "rft3d")
 
 
 @dataclasses.dataclass

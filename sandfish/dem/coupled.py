@@ -494,7 +494,7 @@ class DemSwim:
         place_on_wave(self.model, self.data, sc.wave, sc.spec.segment_lengths)
         if still:
             self.data.qvel[:] = 0.0
-        self.data.ctrl[:] = self._control(0.0)
+        self.data.ctrl[:] = self.control(0.0)
         self.recorder.record(self.data)
 
     # --- pieces -------------------------------------------------------------------------------
@@ -511,7 +511,9 @@ class DemSwim:
             save_bed(bed, bed_path, key)
         return bed
 
-    def _control(self, t: float) -> np.ndarray:
+    def control(self, t: float) -> np.ndarray:
+        """The controls at time ``t`` (s): the gait's servo targets (rad), or the t = 0 shape
+        held for a run made ``still``."""
         ctrl = np.zeros(self.model.nu)
         ctrl[self.actuators] = self.ctrl_hold if self.still else servo_targets(self.scenario,
                                                                      np.asarray(t))
@@ -549,7 +551,7 @@ class DemSwim:
         sc = self.scenario
         sample_dt = sc.duration / self.n_samples
         end = self.n_samples if stop_after is None else min(self.n_samples, int(stop_after))
-        control = self._control
+        control = self.control
         with tqdm(total=self.n_samples, initial=self.sample, desc="dem swim", unit="sample",
                   disable=not self.progress, leave=False) as bar:
             while self.sample < end:

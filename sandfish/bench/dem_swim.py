@@ -1,0 +1,140 @@
+"""The DEM-swimming coupling's cost (:mod:`sandfish.dem.coupled`) against the bare DEM.
+
+The 7-segment robot swims on its gait at 1 Hz in the tiny 6 mm plastic bed (poured once and
+cached, as :mod:`sandfish.bench.dem` caches its bed). After the insertion, from the same
+state, blocks of exchanges are timed in interleaved rounds (best of rounds):
+
+* coupled: :meth:`sandfish.dem.coupled.Coupling.exchange` (the DEM's ten steps with the body's
+  boxes and knuckles, the loads into MuJoCo, MuJoCo's substeps, the poses back);
+* the DEM with the body but no MuJoCo (the same ten-step calls, the boxes moving as placed);
+* the bare DEM: the same grains with no body, in the same ten-step calls and in one call.
+
+Grain-steps per second of each, the coupling's cost as a ratio to the bare DEM, the wall time
+per simulated cycle, and the memory: the DEM's arrays, the body-contact history they hold, and
+the buffers the body contacts take while a step runs.
+"""
+
+from __future__ import annotations
+
+import copy
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from sandfish.bench import Row
+from sandfish.bench.dem import CACHE
+from sandfish.dem.coupled import DemSwim
+from sandfish.dem.intruders import CONTACTS_PER_GRAIN
+from sandfish.scenario import Scenario
+
+__all__ = ["coupling_cost", "run"]
+
+_SCENARIO = Scenario("robot", cycles=0.5, transient_cycles=0.0, samples_per_cycle=16,
+                     frequency=1.0)
+_BED = CACHE / "bench-dem-swim-robot-tiny"
+
+
+def _inserted_run(folder: Path) -> DemSwim:
+    """A fresh run in ``folder`` on the cached bed (poured on first use)."""
+    if not (_BED / "bed.npz").exists():
+        _BED.mkdir(parents=True, exist_ok=True)
+        DemSwim(_SCENARIO, "tiny", out=_BED)  # pours and seals the bed
+    for name in ("bed.npz", "bed.npz.json"):
+        shutil.copy(_BED / name, folder / name)
+    return DemSwim(_SCENARIO, "tiny", out=folder)
+
+
+def coupling_cost(exchanges: int = 40, repeats: int = 3) -> dict:
+    """Seconds per exchange of each variant (module docstring), grains, DEM steps per exchange,
+    exchanges per simulated cycle and the bytes of the DEM's arrays with and without the body."""
+    numba.set_num_threads(1)
+    with tempfile.TemporaryDirectory() as tmp:
+        run = _inserted_run(Path(tmp))
+    coupling = run.coupling
+    control = run.control  # the gait's servo targets
+    coupling.exchange(control)  # compiled, lists warm
+    start_dem = copy.deepcopy(coupling.system)
+    start_qpos, start_qvel = run.data.qpos.copy(), run.data.qvel.copy()
+    bare = copy.deepcopy(start_dem)
+    bare.set_bodies(np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)),
+                    np.zeros((0, 3)), np.zeros((0, 3)))
+    bare.step(coupling.dem_steps, keep_list=True)
+    steps = coupling.dem_steps
+
+    def coupled():
+        coupling.system = copy.deepcopy(start_dem)
+        run.data.qpos[:], run.data.qvel[:] = start_qpos, start_qvel
+        t0 = time.perf_counter()
+        for _ in range(exchanges):
+            coupling.exchange(control)
+        return (time.perf_counter() - t0) / exchanges
+
+    def dem_with_body():
+        system = copy.deepcopy(start_dem)
+        t0 = time.perf_counter()
+        for _ in range(exchanges):
+            system.step(steps, keep_list=True)
+        return (time.perf_counter() - t0) / exchanges
+
+    def bare_calls():
+        system = copy.deepcopy(bare)
+        t0 = time.perf_counter()
+        for _ in range(exchanges):
+            system.step(steps, keep_list=True)
+        return (time.perf_counter() - t0) / exchanges
+
+    def bare_one_call():
+        system = copy.deepcopy(bare)
+        t0 = time.perf_counter()
+        system.step(steps * exchanges)
+        return (time.perf_counter() - t0) / exchanges
+
+    best: dict[str, float] = {}
+    for _ in range(repeats):
+        for name, block in (("coupled", coupled), ("dem_with_body", dem_with_body),
+                            ("bare_calls", bare_calls), ("bare_one_call", bare_one_call)):
+            best[name] = min(best.get(name, np.inf), block())
+    n = start_dem.n
+    return {**best, "grains": n, "dem_steps": steps,
+            "exchanges_per_cycle": 1.0 / (_SCENARIO.frequency * coupling.interval),
+            "bytes_bare": bare.state_nbytes(),
+            "bytes_history": start_dem.slot_body.nbytes + start_dem.shear_body.nbytes,
+            # bodies_forces' per-call buffers: a box index and 6 loads per contact, a count
+            "bytes_scratch": n * (CONTACTS_PER_GRAIN * (8 + 6 * 8) + 8),
+            "bodies": int(start_dem.bodies.center.shape[0])}
+
+
+def run(quick: bool) -> list[Row]:
+    c = coupling_cost(exchanges=20 if quick else 40, repeats=2 if quick else 3)
+    n, steps = c["grains"], c["dem_steps"]
+    note = (f"tiny robot bed, {n} grains, {c['bodies']} boxes and knuckles, {steps} DEM steps "
+            f"per exchange, 1 thread, best of rounds")
+
+    def rate(key):
+        return n * steps / c[key]
+
+    return [
+        Row("dem_swim", "coupled exchange (DEM + body + MuJoCo)", rate("coupled"),
+            "grain-steps/s", note),
+        Row("dem_swim", "DEM with the body, no MuJoCo", rate("dem_with_body"),
+            "grain-steps/s", note),
+        Row("dem_swim", "bare DEM, same ten-step calls", rate("bare_calls"), "grain-steps/s",
+            note),
+        Row("dem_swim", "bare DEM, one call", rate("bare_one_call"), "grain-steps/s", note),
+        Row("dem_swim", "coupling cost: coupled / bare DEM (one call)",
+            c["coupled"] / c["bare_one_call"], "x", "goal <= 1.15"),
+        Row("dem_swim", "of which the body's grain contacts: DEM with body / bare (calls)",
+            c["dem_with_body"] / c["bare_calls"], "x", ""),
+        Row("dem_swim", "wall time per simulated cycle at 1 Hz", c["coupled"]
+            * c["exchanges_per_cycle"], "s", f"{c['exchanges_per_cycle']:.0f} exchanges"),
+        Row("dem_swim", "memory: the DEM's arrays", c["bytes_bare"] / n, "bytes per grain",
+            "grain state, neighbour list, contact histories"),
+        Row("dem_swim", "memory: of which the body-contact history slots",
+            c["bytes_history"] / n, "bytes per grain", "held with or without a body"),
+        Row("dem_swim", "memory: body-contact buffers while a step runs", c["bytes_scratch"] / n,
+            "bytes per grain", "allocated per bodies_forces call"),
+    ]
