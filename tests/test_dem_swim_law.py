@@ -8,7 +8,7 @@ area, depth and rate scalings and the head's cap share are what is checked.
 import numpy as np
 import pytest
 
-from sandfish.dem.swim_law import fit_swim_law, law_records, rod_terms
+from sandfish.dem.swim_law import body_scaled, fit_swim_law, law_records, rod_terms
 from sandfish.media import ForceFit
 from sandfish.scenario import Scenario
 
@@ -69,3 +69,13 @@ def test_records_without_the_axis_are_refused_by_name():
     with pytest.raises(ValueError, match="min_speed"):
         rod_terms(_records(SCENARIO, SCENARIO.medium.side, 1.0, t_count=3), SCENARIO,
                   min_speed=float("nan"))
+
+
+def test_the_papers_body_scaling_halves_the_sides_only():
+    med = SCENARIO.medium
+    half = body_scaled(med)
+    np.testing.assert_allclose(half.side_forces(0.7), 0.5 * np.array(med.side_forces(0.7)))
+    np.testing.assert_allclose(half.cap_forces(0.7), med.cap_forces(0.7))
+    for bad in (0.0, 1.5, float("nan"), True):
+        with pytest.raises(ValueError, match="factor"):
+            body_scaled(med, bad)

@@ -34,7 +34,8 @@ import numpy as np
 from sandfish.media import FitReport, ForceFit, Medium, fit_force_law
 from sandfish.scenario import Scenario
 
-__all__ = ["RodTerms", "rod_terms", "SwimLaw", "fit_swim_law", "law_records"]
+__all__ = ["RodTerms", "rod_terms", "SwimLaw", "fit_swim_law", "law_records",
+           "body_scaled", "PAPER_BODY_SCALE"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -234,3 +235,20 @@ def law_records(scenario: Scenario, time, axis, velocity, depth, *,
     force[..., :2] = -par[..., None] * a_hat - perp[..., None] * w_hat
     return {"time": t, "psi": psi, "depth": depth, "velocity": vel, "force": force,
             "axis": axis}
+
+
+# Ref: section 5 and figure 6a: the RFT with "the net force on each element (excluding the
+# head) scaled by a factor of 0.5" matched the non-tapered DEM-coupled simulation.
+PAPER_BODY_SCALE = 0.5
+
+
+def body_scaled(medium: Medium, factor: float = PAPER_BODY_SCALE) -> Medium:
+    """``medium`` with its side law (every element but the leading cap) times ``factor`` in
+    (0, 1]: the paper's own correction of the RFT (section 5, figure 6a) at 0.5."""
+    if not (isinstance(factor, (int, float)) and not isinstance(factor, bool)
+            and 0.0 < factor <= 1.0):
+        raise ValueError(f"factor must be a number in (0, 1], got {factor!r}")
+    side = medium.side
+    return medium.with_fits(side=ForceFit(side.c_s * factor, side.c_f * factor,
+                                          side.c_l * factor, side.gamma),
+                            name=f"{medium.name}-body-x{factor:g}")

@@ -10,7 +10,8 @@ and writes ``docs/dem/swim-summary.json`` (:mod:`sandfish.dem.swim_summary`) and
 Per run the report holds the DEM eta beside four MuJoCo-RFT etas of the same scenario at the
 same depth (:func:`sandfish.swim.simulate`), which split the RFT's overshoot into its causes:
 
-1. ``rft_eta``: table S3's rod law (the paper's RFT);
+1. ``rft_eta``: table S3's rod law (the paper's RFT); ``rft_body_half_eta``: its sides'
+   force halved, the head's kept (the paper's correction, section 5, figure 6a);
 2. ``rft_dem_rod_eta``: the law fitted to the project's own DEM rod drags in an undisturbed
    bed (``docs/dem/user-<packing>-medium.json``, 3 mm glass only): what our medium changes;
 3. ``rft_swim_law_eta``: the law refitted to this run's own segment forces
@@ -39,7 +40,7 @@ import numpy as np
 
 from sandfish.dem.fit import save_medium
 from sandfish.dem.locality import compare_with_rod_law
-from sandfish.dem.swim_law import fit_swim_law
+from sandfish.dem.swim_law import body_scaled, fit_swim_law
 from sandfish.dem.swim_summary import collect
 from sandfish.io import atomic_path, write_json_atomic
 from sandfish.media import medium_from_dict
@@ -177,6 +178,7 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> dict:
             "frequency": sc.frequency, "depth": sc.depth, "eta": result["eta"],
             "v_x": result["v_x"], "lambda": result["lambda"], "rft_eta": result["rft_eta"],
             "rft_dem_rod_eta": dem_rod_eta, "rft_swim_law_eta": _swim_eta(sc, law.medium),
+            "rft_body_half_eta": _swim_eta(sc, body_scaled(sc.medium)),
             "swim_law": law.as_dict(), "grains": result["grains"],
             "footprint_m": result["footprint_m"], "fill_height_m": result["fill_height_m"],
             "packing_near_body": result["packing_near_body"],
@@ -232,12 +234,14 @@ def markdown(report: dict | None) -> list[str]:
            "`sandfish.dem.coupled`; `make reproduce-dem-swim` runs the points and writes "
            f"`{SWIM_REPORT.as_posix()}`). 1 start-up and 2 measured cycles, `user` beds, the "
            "body at the model's burial depth. The RFT columns swim the same scenario at the "
-           "same depth through `simulate`: with table S3's law, with the law of the project's "
-           "DEM rod drags (3 mm glass), and with the law refitted to the run's own segment "
-           "forces (`sandfish.dem.swim_law`).", "",
-           "| run | grains | wall (s) | DEM eta | paper | RFT, table S3 | RFT, DEM rod law "
-           "| RFT, own swim law | RFT, swim law of another run (error) |",
-           "|---|---|---|---|---|---|---|---|---|"]
+           "same depth through `simulate`: with table S3's law; with its sides' force halved, "
+           "the head's kept (the paper's own correction, section 5 and figure 6a); with the "
+           "law of the project's DEM rod drags (3 mm glass); and with the law refitted to the "
+           "run's own segment forces (`sandfish.dem.swim_law`), its own and another run's.",
+           "",
+           "| run | grains | wall (s) | DEM eta | paper | RFT, table S3 | RFT, body x 0.5 "
+           "| RFT, DEM rod law | RFT, own swim law | RFT, swim law of another run (error) |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for e in report["runs"]:
         paper_eta = paper_target(e["body"], e["shape"], e["medium"], e["n_segments"])
         paper = "-" if paper_eta is None else paper_eta.quote()
@@ -245,7 +249,8 @@ def markdown(report: dict | None) -> list[str]:
                          for h in e["held_out"]) or "-"
         out.append(f"| {e['name']} | {e['grains']:,} | {e['wall_time_s']:.0f} | "
                    f"{_f(e['eta'])} | {paper} | {_f(e['rft_eta'])} | "
-                   f"{_f(e['rft_dem_rod_eta'])} | {_f(e['rft_swim_law_eta'])} | {held} |")
+                   f"{_f(e['rft_body_half_eta'])} | {_f(e['rft_dem_rod_eta'])} | "
+                   f"{_f(e['rft_swim_law_eta'])} | {held} |")
     out.append("")
     for s in report["eta_slope"]:
         out.append(f"Slope of v_x / lambda against f ({s['shape']}, {s['medium']}, "
