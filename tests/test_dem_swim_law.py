@@ -1,74 +1,112 @@
 """The rod law refitted to a DEM swim's segment records (sandfish.dem.swim_law).
 
-Records made from a known law (the table S3 rod's, or a scaled one) in the world frame, with
-axes and velocities at random, must give that law back: the split into F_perp and F_par, the
-area, depth and rate scalings and the head's cap share are what is checked.
+The records here are made by the project's own RFT force (GranularForce) of a known law at
+random states of the tapered sandfish, as a DEM swim records them (segment velocity, axis,
+depth, force; the poses): the refit must give that law back, and the rebuilt states must be
+the states that made them.
 """
 
+import mujoco
 import numpy as np
 import pytest
 
-from sandfish.dem.swim_law import body_scaled, fit_swim_law, law_records, rod_terms
+from sandfish.dem.swim_law import body_scaled, fit_swim_law, states_of_records
+from sandfish.granular.force import GranularForce
 from sandfish.media import ForceFit
 from sandfish.scenario import Scenario
+from sandfish.swim import bare_body
 
 SCENARIO = Scenario("sandfish", "glass-3mm-lp", shape="tapered", n_segments=50,
-                    transient_cycles=1.0, frequency=2.0)
+                    transient_cycles=1.0, frequency=2.0, depth=0.05)
 
 
-def _records(scenario, side: ForceFit, cap_factor: float, t_count=40, seed=0):
+def records_of_states(scenario, medium, t_count=30, seed=0, start=0.5):
+    """(records, poses, qpos, qvel) of ``t_count`` random states, forces of ``medium``."""
     rng = np.random.default_rng(seed)
-    m = scenario.n_segments
-    time = 0.5 + 0.01 * np.arange(t_count)  # all after the start-up cycle (0.5 s)
-    heading = rng.uniform(-np.pi, np.pi, (t_count, m))
-    axis = np.stack([np.cos(heading), np.sin(heading)], -1)
-    direction = rng.uniform(-np.pi, np.pi, (t_count, m))
-    vel = np.zeros((t_count, m, 3))
-    vel[..., :2] = rng.uniform(0.01, 0.1, (t_count, m, 1)) * np.stack(
-        [np.cos(direction), np.sin(direction)], -1)
-    depth = rng.uniform(0.02, 0.08, (t_count, m))
-    return law_records(scenario, time, axis, vel, depth, side=side, cap_factor=cap_factor)
+    model = bare_body(scenario)
+    data = mujoco.MjData(model)
+    force = GranularForce(model, medium, z_surface=scenario.depth,
+                          head_drag=scenario.effective_head_drag)
+    m = force.n
+    hinges = np.array([model.jnt_qposadr[model.joint(f"joint_{i}").id] for i in range(m - 1)])
+    yaw = model.jnt_qposadr[model.joint("root_yaw").id]
+    head = model.body("segment_0").id
+    half = 0.5 * scenario.spec.segment_lengths[0]
+    rec = {k: [] for k in ("time", "depth", "velocity", "force", "axis")}
+    poses = {k: [] for k in ("time", "head_yaw", "joint_angles", "snout")}
+    qpos, qvel = [], []
+    for k in range(t_count):
+        data.qpos[:] = model.qpos0
+        data.qpos[:2] += rng.uniform(-0.05, 0.05, 2)
+        data.qpos[yaw] = rng.uniform(-np.pi, np.pi)
+        data.qpos[hinges] = rng.uniform(-0.3, 0.3, m - 1)
+        data.qvel[:] = rng.uniform(-0.1, 0.1, model.nv)
+        data.qvel[yaw] = rng.uniform(-2.0, 2.0)
+        data.qvel[hinges] = rng.uniform(-4.0, 4.0, m - 1)
+        mujoco.mj_forward(model, data)
+        sf = force.forces(data)
+        t = start + 0.01 * k
+        axis = data.geom_xmat[force.geom_ids].reshape(-1, 3, 3)[:, :2, 0]
+        rec["time"].append(t)
+        rec["depth"].append(scenario.depth - data.geom_xpos[force.geom_ids, 2])
+        rec["velocity"].append(sf.velocity)
+        rec["force"].append(sf.force)
+        rec["axis"].append(axis / np.linalg.norm(axis, axis=1)[:, None])
+        x_axis = data.xmat[head].reshape(3, 3)[:, 0]
+        poses["time"].append(t)
+        poses["head_yaw"].append(data.qpos[yaw])
+        poses["joint_angles"].append(data.qpos[hinges].copy())
+        poses["snout"].append((data.xpos[head] + half * x_axis)[:2])
+        qpos.append(data.qpos.copy())
+        qvel.append(data.qvel.copy())
+    return ({k: np.array(v) for k, v in rec.items()}, {k: np.array(v) for k, v in poses.items()},
+            np.array(qpos), np.array(qvel))
+
+
+def test_the_states_come_back_from_the_records():
+    rec, poses, qpos, qvel = records_of_states(SCENARIO, SCENARIO.medium, t_count=5)
+    states = states_of_records(rec, poses, SCENARIO)
+    np.testing.assert_allclose(states.qpos, qpos, atol=1e-12)
+    np.testing.assert_allclose(states.qvel, qvel, atol=1e-9)
+    assert states.velocity_error < 1e-12
 
 
 def test_the_rod_law_comes_back_from_records_it_made():
     med = SCENARIO.medium
-    law = fit_swim_law(_records(SCENARIO, med.side, 1.0), SCENARIO)
-    np.testing.assert_allclose(law.side.fit.as_tuple(), med.side.as_tuple(), rtol=1e-5,
-                               atol=1e-6)
-    assert law.cap_factor == pytest.approx(1.0, rel=1e-9)
-    assert law.perp_ratio == pytest.approx(1.0, rel=1e-6)
-    assert law.side_samples == 40 * 49 and law.cap_samples == 40
+    rec, poses, _, _ = records_of_states(SCENARIO, med)
+    law = fit_swim_law(rec, poses, SCENARIO)
+    np.testing.assert_allclose(law.side.fit.as_tuple(), med.side.as_tuple(), rtol=1e-4,
+                               atol=1e-5)
+    assert law.cap_factor == pytest.approx(1.0, rel=1e-6)
+    assert law.perp_ratio == pytest.approx(1.0, rel=1e-5)
+    np.testing.assert_allclose(law.magnitude_ratio, 1.0, rtol=1e-9)
+    assert law.side_samples > 20 * 20 and law.cap_samples > 30
     assert law.medium.name == "glass-3mm-lp-dem-swim"
 
 
 def test_a_weaker_law_and_cap_are_measured_as_such():
     med = SCENARIO.medium
-    weak = ForceFit(0.4 * med.side.c_s, 0.7 * med.side.c_f, 0.7 * med.side.c_l, 3.0)
-    law = fit_swim_law(_records(SCENARIO, weak, 0.3, seed=1), SCENARIO)
-    np.testing.assert_allclose(law.side.fit.as_tuple(), weak.as_tuple(), rtol=1e-5, atol=1e-6)
-    assert law.cap_factor == pytest.approx(0.3, rel=1e-9)
-    assert law.par_ratio == pytest.approx(0.7, rel=1e-6)
-    np.testing.assert_allclose(law.medium.cap.as_tuple()[:3],
-                               0.3 * np.array(med.cap.as_tuple()[:3]))
+    weak_side = ForceFit(0.4 * med.side.c_s, 0.7 * med.side.c_f, 0.7 * med.side.c_l, 3.0)
+    cap = med.cap
+    weak = med.with_fits(side=weak_side, cap=ForceFit(0.3 * cap.c_s, 0.3 * cap.c_f,
+                                                      0.3 * cap.c_l, cap.gamma))
+    rec, poses, _, _ = records_of_states(SCENARIO, weak, seed=1)
+    law = fit_swim_law(rec, poses, SCENARIO)
+    np.testing.assert_allclose(law.side.fit.as_tuple(), weak_side.as_tuple(), rtol=1e-4,
+                               atol=1e-5)
+    assert law.cap_factor == pytest.approx(0.3, rel=1e-6)
+    np.testing.assert_allclose(law.medium.cap.as_tuple()[:3], 0.3 * np.array(cap.as_tuple()[:3]))
 
 
-def test_start_up_records_and_resting_segments_are_left_out():
-    rec = _records(SCENARIO, SCENARIO.medium.side, 1.0, t_count=10)
-    rec["time"] = np.linspace(0.0, 0.9, 10)  # the first five lie in the start-up cycle
-    rec["velocity"][7, 3] = 0.0
-    terms = rod_terms(rec, SCENARIO)
-    assert terms.psi.size == 5 * 50 - 1
-    assert np.all(terms.time >= 0.5)
-
-
-def test_records_without_the_axis_are_refused_by_name():
-    rec = _records(SCENARIO, SCENARIO.medium.side, 1.0, t_count=3)
+def test_start_up_records_are_left_out_and_missing_keys_named():
+    rec, poses, _, _ = records_of_states(SCENARIO, SCENARIO.medium, t_count=6, start=0.0)
+    with pytest.raises(ValueError, match="no record lies after"):
+        fit_swim_law(rec, poses, SCENARIO)  # all six before 0.5 s, the start-up cycle
     del rec["axis"]
     with pytest.raises(ValueError, match="axis"):
-        fit_swim_law(rec, SCENARIO)
+        fit_swim_law(rec, poses, SCENARIO, start_time=0.0)
     with pytest.raises(ValueError, match="min_speed"):
-        rod_terms(_records(SCENARIO, SCENARIO.medium.side, 1.0, t_count=3), SCENARIO,
-                  min_speed=float("nan"))
+        fit_swim_law(rec, poses, SCENARIO, min_speed=float("nan"))
 
 
 def test_the_papers_body_scaling_halves_the_sides_only():

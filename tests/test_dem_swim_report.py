@@ -1,14 +1,14 @@
 """REPRODUCTION.md's DEM-swimming report (sandfish.experiments.dem_swim_report), on run folders
-whose segment records a known law wrote (sandfish.dem.swim_law.law_records): the refitted law
+whose segment records table S3's RFT force wrote (tests/test_dem_swim_law.py): the refitted law
 must swim as that law does, held out or not, and the paper's numbers come from the targets."""
 
 import json
 
 import numpy as np
 import pytest
+from test_dem_swim_law import records_of_states
 
 from sandfish.dem.fit import load_medium
-from sandfish.dem.swim_law import law_records
 from sandfish.experiments import dem_swim_report as report_module
 from sandfish.experiments.dem_swim_report import (
     POINTS,
@@ -23,17 +23,10 @@ from sandfish.targets import target
 
 def _fake_run(folder, point, depth, v_over_lambda, seed):
     sc = point.scenario().replace(depth=depth)
-    rng = np.random.default_rng(seed)
-    m = sc.n_segments
-    t = 1.0 / sc.frequency + 0.01 * np.arange(30)  # after the start-up cycle
-    heading = rng.uniform(-np.pi, np.pi, (30, m))
-    axis = np.stack([np.cos(heading), np.sin(heading)], -1)
-    vel = np.zeros((30, m, 3))
-    vel[..., 0] = rng.uniform(0.01, 0.1, (30, m))
-    vel[..., 1] = rng.uniform(-0.1, 0.1, (30, m))
-    records = law_records(sc, t, axis, vel, np.full((30, m), depth))
+    records, poses, _, _ = records_of_states(sc, sc.medium, t_count=20, seed=seed,
+                                             start=1.0 / sc.frequency)
     folder.mkdir(parents=True)
-    np.savez(folder / "segments.npz", **records)
+    np.savez(folder / "segments.npz", **records, **{f"pose_{k}": v for k, v in poses.items()})
     lam = 0.1
     result = {"body": sc.body, "shape": sc.shape, "medium": sc.medium_name,
               "n_segments": sc.n_segments, "a_over_lambda": sc.a_over_lambda,
@@ -60,7 +53,8 @@ def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
     assert held["fitted_on"] == "sandfish-tapered-lp-4hz"
     assert held["eta"] == pytest.approx(reference, rel=1e-4)
     assert held["error"] == pytest.approx(held["eta"] / 0.5 - 1.0)
-    assert entry["swim_law"]["perp_ratio"] == pytest.approx(1.0, rel=1e-5)
+    assert entry["swim_law"]["perp_ratio"] == pytest.approx(1.0, rel=1e-4)
+    np.testing.assert_allclose(entry["per_segment"]["magnitude_ratio"], 1.0, rtol=1e-9)
     assert entry["rft_dem_rod_eta"] is None  # no docs/dem medium under tmp_path
     (slope,) = report["eta_slope"]
     assert slope["eta_slope"] == pytest.approx(0.55)

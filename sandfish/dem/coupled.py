@@ -689,13 +689,16 @@ class DemSwim:
                 for k, v in out.items()}
 
     def write_results(self) -> dict:
-        """Write :meth:`report` as ``result.json`` and the segment records as ``segments.npz``
-        into ``out`` (each atomically: a reader never sees half a file); returns the report."""
+        """Write :meth:`report` as ``result.json``, and the segment records with the pose
+        records (``pose_<key>``: :class:`sandfish.swim.PoseRecorder`'s, one per sample and at
+        t = 0) as ``segments.npz``, into ``out`` (each atomically: a reader never sees half a
+        file); returns the report."""
         if self.out is None:
             raise ValueError("this run has no out folder to write its results to")
+        poses = {f"pose_{k}": np.array(v) for k, v in self.recorder.rec.items()}
         with atomic_path(self.out / "segments.npz") as tmp:
             with open(tmp, "wb") as fh:
-                np.savez(fh, **self.segment_records())
+                np.savez(fh, **self.segment_records(), **poses)
         report = self.report()
         write_json_atomic(self.out / "result.json", report)
         return report

@@ -3,25 +3,33 @@
 Resistive force theory (section 3) gives each body element the force of the lone rod of
 table S3 at the element's angle psi between velocity and axis, scaled by its area and depth.
 A body swimming in the DEM (:mod:`sandfish.dem.coupled`) records, per sampled exchange and
-segment, the DEM's force, velocity, axis and depth (:meth:`DemSwim.segment_records`). Here each
-record is turned back into the rod law's terms, in the segment's own frame:
+segment, the DEM's force, velocity, axis and depth (:meth:`DemSwim.segment_records`), and its
+poses (:class:`sandfish.swim.PoseRecorder`). From these, :func:`states_of_records` rebuilds the
+body's MuJoCo state at every record (joint angles and yaw from the poses, the root from the
+snout, the velocities from the segments' recorded velocities by least squares), and
+:func:`rft_at_records` evaluates the project's RFT force (:class:`sandfish.granular.force.
+GranularForce`, the force the MuJoCo-RFT swimmer feels) there: the DEM and the RFT, per segment
+in the same state.
 
-* the axis direction a (sign chosen so that v . a >= 0) and the in-plane normal w (v . w >= 0);
-* F_par = -F . a and F_perp = -F . w, the forces the law calls resistive when positive;
-* divided by what the force would multiply the rod's law by (:mod:`sandfish.granular.law`):
-  side area over the rod's side area, depth over the reference depth, and for F_perp the
-  medium's rate factor at the lateral speed |v| sin psi, so that the numbers are the rod's at
-  the reference depth and at vanishing speed (N).
+:func:`fit_swim_law` then refits the law to the DEM:
 
-:func:`fit_swim_law` fits eq. 20 (C_S, C_F, C_L, gamma: :func:`sandfish.media.fit_force_law`)
-to the sides of every segment behind the head over the measured cycles, and one factor on the
-medium's end-cap law to what the head feels beyond its sides' share. The result is a
-:class:`sandfish.media.Medium`, usable wherever a medium is (``Scenario(medium=...)``): the RFT
-at its own cost with the force law the swimming body met in the DEM instead of the lone rod's.
-If the RFT's locality holds, that medium swims other gaits and bodies in the same bed as the
-DEM does (:mod:`sandfish.experiments.dem_swim_report` checks it on runs it was not fitted to).
+* the side law (eq. 20: C_S, C_F, C_L, gamma; :func:`sandfish.media.fit_force_law`) to the
+  segments where the RFT puts no end-cap force. Each record in the segment's own frame: the
+  axis a (v . a >= 0) and the in-plane normal w (v . w >= 0); F_par = -F . a and
+  F_perp = -F . w, divided by what the RFT multiplies the rod's law by there (its side force
+  over the rod law's: area, depth and rate factor), so that the numbers are the rod's (N);
+* one factor on the medium's end-cap law (every exposed leading face, the head's above all):
+  least squares of the RFT's cap force against what the DEM puts on those segments beyond
+  their sides' share under the refitted side law.
 
-Frames and units: world frame, z up, SI; angles in rad.
+The result is a :class:`sandfish.media.Medium`, usable wherever a medium is
+(``Scenario(medium=...)``, ``sandfish swim --medium-file``): the RFT at its own cost with the
+force law the swimming body met in the DEM instead of the lone rod's. If the RFT's locality
+held, that medium would swim other gaits and bodies in the same bed as the DEM does
+(:mod:`sandfish.experiments.dem_swim_report` checks it on runs it was not fitted to).
+
+Frames and units: MuJoCo's world frame of the coupled run (body mid-plane at z = 0, the free
+surface at z = depth), SI; angles in rad.
 """
 
 from __future__ import annotations
@@ -29,105 +37,156 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import mujoco
 import numpy as np
 
+from sandfish.granular.force import GranularForce
 from sandfish.media import FitReport, ForceFit, Medium, fit_force_law
 from sandfish.scenario import Scenario
 
-__all__ = ["RodTerms", "rod_terms", "SwimLaw", "fit_swim_law", "law_records",
-           "body_scaled", "PAPER_BODY_SCALE"]
+__all__ = ["RecordStates", "states_of_records", "RftAtRecords", "rft_at_records", "SwimLaw",
+           "fit_swim_law", "PAPER_BODY_SCALE", "body_scaled"]
+
+_RECORD_KEYS = ("time", "depth", "velocity", "force", "axis")
+_POSE_KEYS = ("time", "head_yaw", "joint_angles", "snout")
 
 
 @dataclasses.dataclass(frozen=True)
-class RodTerms:
-    """The records of moving segments in the rod law's terms (flattened over time, segment).
+class RecordStates:
+    """The MuJoCo state of the body at every record: ``qpos`` (T, nq), ``qvel`` (T, nv), and
+    ``velocity_error`` (m/s), the largest difference between the rebuilt and the recorded
+    segment velocities (zero up to round-off when the records are consistent)."""
 
-    Attributes:
-      segment: (K,) segment index, 0 the head.
-      time: (K,) s.
-      psi: (K,) rad in [0, pi/2], angle between the horizontal velocity and the axis.
-      f_perp, f_par: (K,) the DEM's force against the normal and the axial velocity (N, as on
-        the reference rod's sides at the reference depth: module docstring).
-      speed: (K,) horizontal speed, m/s.
-      depth: (K,) m below the surface.
-    """
-
-    segment: np.ndarray
-    time: np.ndarray
-    psi: np.ndarray
-    f_perp: np.ndarray
-    f_par: np.ndarray
-    speed: np.ndarray
-    depth: np.ndarray
+    qpos: np.ndarray
+    qvel: np.ndarray
+    velocity_error: float
 
 
-def _check_records(records: dict) -> tuple[np.ndarray, ...]:
-    needed = ("time", "depth", "velocity", "force", "axis")
-    missing = [k for k in needed if k not in records]
+def _body_model(scenario: Scenario):
+    from sandfish.swim import bare_body  # (sandfish.swim imports the DEM lazily)
+
+    return bare_body(scenario)
+
+
+def _check(records: dict, poses: dict) -> None:
+    missing = [f"records[{k!r}]" for k in _RECORD_KEYS if k not in records] + [
+        f"poses[{k!r}]" for k in _POSE_KEYS if k not in poses]
     if missing:
-        raise ValueError(f"records lack {', '.join(missing)} (DemSwim.segment_records; a run "
-                         "written before the segment axis was recorded cannot be split)")
-    t = np.asarray(records["time"], dtype=float)
-    depth = np.asarray(records["depth"], dtype=float)
-    vel = np.asarray(records["velocity"], dtype=float)
-    force = np.asarray(records["force"], dtype=float)
-    axis = np.asarray(records["axis"], dtype=float)
-    if (t.ndim != 1 or depth.shape != (t.size, depth.shape[-1]) or vel.shape != (*depth.shape, 3)
-            or force.shape != vel.shape or axis.shape != (*depth.shape, 2)):
-        raise ValueError(f"records must hold time (T,), depth (T, M), velocity and force "
-                         f"(T, M, 3), axis (T, M, 2); got {t.shape}, {depth.shape}, {vel.shape}, "
-                         f"{force.shape}, {axis.shape}")
-    return t, depth, vel[..., :2], force[..., :2], axis
+        raise ValueError(f"{', '.join(missing)} missing (DemSwim.segment_records and the "
+                         "run's pose records; runs written before the segment axis was "
+                         "recorded cannot be refitted)")
 
 
-def rod_terms(records: dict, scenario: Scenario, *, min_speed: float = 1e-3,
-              start_time: float | None = None) -> RodTerms:
-    """The side terms (module docstring) of every record of a segment moving faster than
-    ``min_speed`` (m/s) from ``start_time`` (s; default: after the scenario's start-up cycles).
-    The head's (segment 0) are as if it were all side: :func:`fit_swim_law` separates its cap."""
-    if not (math.isfinite(min_speed) and min_speed >= 0.0):
-        raise ValueError(f"min_speed must be a finite speed >= 0 m/s, got {min_speed!r}")
-    t, depth, vel, force, axis = _check_records(records)
-    if start_time is None:
-        start_time = scenario.transient_cycles / scenario.frequency
-    spec, med = scenario.spec, scenario.medium
-    m = depth.shape[1]
-    if m != scenario.n_segments:
-        raise ValueError(f"records hold {m} segments, the scenario {scenario.n_segments}")
-    speed = np.linalg.norm(vel, axis=-1)
-    along = np.sum(vel * axis, axis=-1)
+def states_of_records(records: dict, poses: dict, scenario: Scenario) -> RecordStates:
+    """Rebuild the body's state at every record (module docstring). ``poses``: the run's pose
+    records (``time``, ``head_yaw``, ``joint_angles``, ``snout``), one of which is taken at
+    each record's time. Raises ValueError if a record has no pose at its time."""
+    _check(records, poses)
+    model = _body_model(scenario)
+    data = mujoco.MjData(model)
+    t_rec = np.asarray(records["time"], dtype=float)
+    t_pose = np.asarray(poses["time"], dtype=float)
+    velocity = np.asarray(records["velocity"], dtype=float)
+    m = velocity.shape[1]
+    geoms = np.array([model.geom(f"segment_{i}").id for i in range(m)])
+    bodies = model.geom_bodyid[geoms]
+    slide = [model.jnt_qposadr[model.joint(n).id] for n in ("root_x", "root_y")]
+    yaw = model.jnt_qposadr[model.joint("root_yaw").id]
+    hinges = np.array([model.jnt_qposadr[model.joint(f"joint_{i}").id] for i in range(m - 1)])
+    head_half = 0.5 * float(scenario.spec.segment_lengths[0])
+    qpos = np.zeros((t_rec.size, model.nq))
+    qvel = np.zeros((t_rec.size, model.nv))
+    jacp = np.zeros((3, model.nv))
+    error = 0.0
+    for k, t in enumerate(t_rec):
+        j = int(np.argmin(np.abs(t_pose - t)))
+        if abs(t_pose[j] - t) > 1e-9:
+            raise ValueError(f"record {k} at t = {t!r} s has no pose at its time")
+        data.qpos[:] = model.qpos0
+        data.qpos[yaw] = poses["head_yaw"][j]
+        data.qpos[hinges] = poses["joint_angles"][j]
+        mujoco.mj_kinematics(model, data)
+        root = model.body("segment_0").id
+        heading = data.xmat[root].reshape(3, 3)[:2, 0]
+        target = np.asarray(poses["snout"][j], dtype=float) - head_half * heading
+        data.qpos[slide] += target - data.xpos[root, :2]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        rows = np.zeros((2 * m, model.nv))
+        for i in range(m):
+            mujoco.mj_jac(model, data, jacp, None, data.geom_xpos[geoms[i]], int(bodies[i]))
+            rows[2 * i:2 * i + 2] = jacp[:2]
+        v = velocity[k, :, :2].reshape(-1)
+        sol = np.linalg.lstsq(rows, v, rcond=None)[0]
+        error = max(error, float(np.max(np.abs(rows @ sol - v))))
+        qpos[k] = data.qpos
+        qvel[k] = sol
+    return RecordStates(qpos=qpos, qvel=qvel, velocity_error=error)
+
+
+@dataclasses.dataclass(frozen=True)
+class RftAtRecords:
+    """The RFT force at every record's state (T, M, 3 each; N, world frame): ``side`` (the
+    side law at the geom centre), ``cap`` (the exposed leading faces), ``psi`` (T, M) and the
+    segments' ``velocity`` (T, M, 3) as the force saw them."""
+
+    side: np.ndarray
+    cap: np.ndarray
+    psi: np.ndarray
+    velocity: np.ndarray
+
+
+def rft_at_records(states: RecordStates, scenario: Scenario,
+                   medium: Medium | None = None) -> RftAtRecords:
+    """The project's RFT force (:class:`GranularForce` of ``medium``, default the scenario's,
+    with the scenario's head drag and depth) at every state of ``states``."""
+    model = _body_model(scenario)
+    data = mujoco.MjData(model)
+    force = GranularForce(model, medium or scenario.medium, z_surface=scenario.depth,
+                          v_eps=scenario.v_eps, head_drag=scenario.effective_head_drag)
+    order = np.array([model.geom(f"segment_{i}").id for i in range(force.n)])
+    if not np.array_equal(order, force.geom_ids):
+        raise ValueError("the body's segments are not in the force's order")
+    t = states.qpos.shape[0]
+    side = np.zeros((t, force.n, 3))
+    cap = np.zeros((t, force.n, 3))
+    psi = np.zeros((t, force.n))
+    velocity = np.zeros((t, force.n, 3))
+    for k in range(t):
+        data.qpos[:] = states.qpos[k]
+        data.qvel[:] = states.qvel[k]
+        sf = force.forces(data)
+        side[k], cap[k], psi[k], velocity[k] = sf.side, sf.cap, sf.psi, sf.velocity
+    return RftAtRecords(side=side, cap=cap, psi=psi, velocity=velocity)
+
+
+def _frame(velocity: np.ndarray, axis: np.ndarray):
+    """Unit axis a with v . a >= 0, unit in-plane normal w with v . w >= 0, speed, psi."""
+    v = velocity[..., :2]
+    speed = np.linalg.norm(v, axis=-1)
+    along = np.sum(v * axis, axis=-1)
     a_hat = axis * np.where(along < 0.0, -1.0, 1.0)[..., None]
-    normal = vel - np.abs(along)[..., None] * a_hat
-    n_len = np.linalg.norm(normal, axis=-1)
-    w_hat = normal / np.maximum(n_len, 1e-300)[..., None]
-    cos_psi = np.clip(np.abs(along) / np.maximum(speed, 1e-300), 0.0, 1.0)
-    psi = np.arccos(cos_psi)
-    f_par = -np.sum(force * a_hat, axis=-1)
-    f_perp = -np.sum(force * w_hat, axis=-1)
-    lengths = np.asarray(spec.segment_lengths, dtype=float)
-    heights = np.asarray(spec.segment_heights, dtype=float)
-    scale = lengths * heights / med.rod.side_area * med.depth_factor(depth)
-    rate = med.rate.factor(speed * np.sin(psi), depth)
-    keep = (speed > min_speed) & (t[:, None] >= start_time - 1e-12) & (scale > 0.0)
-    seg = np.broadcast_to(np.arange(m), depth.shape)
-    tt = np.broadcast_to(t[:, None], depth.shape)
-    safe = np.where(keep, scale, 1.0)
-    return RodTerms(segment=seg[keep], time=tt[keep], psi=psi[keep],
-                    f_perp=(f_perp / (safe * rate))[keep], f_par=(f_par / safe)[keep],
-                    speed=speed[keep], depth=depth[keep])
+    normal = v - np.abs(along)[..., None] * a_hat
+    w_hat = normal / np.maximum(np.linalg.norm(normal, axis=-1), 1e-300)[..., None]
+    psi = np.arccos(np.clip(np.abs(along) / np.maximum(speed, 1e-300), 0.0, 1.0))
+    return a_hat, w_hat, speed, psi
 
 
 @dataclasses.dataclass(frozen=True)
 class SwimLaw:
-    """Eq. 20 fitted to a DEM swim (:func:`fit_swim_law`).
+    """Eq. 20 refitted to a DEM swim (:func:`fit_swim_law`).
 
     Attributes:
-      medium: the scenario's medium with the fitted side law and the scaled cap law.
+      medium: the scenario's medium with the refitted side law and the scaled cap law.
       side: the side fit (constants, RMS residual in N, R^2) over ``side_samples`` records.
-      cap_factor: the factor on the medium's end-cap law that best fits the head's force
-        beyond its sides' share (least squares over ``cap_samples`` head records).
-      perp_ratio, par_ratio: mean fitted F_perp, F_par over the medium's own on psi in
-        [5, 90] deg (how much weaker the swimmer's grains are than the lone rod's).
+      cap_factor: the factor on the medium's end-cap law (least squares over
+        ``cap_samples`` records of segments with a leading face).
+      perp_ratio, par_ratio: mean refitted F_perp, F_par over the medium's own on psi in
+        [5, 90] deg.
+      magnitude_ratio: (M,) per segment, mean |F_DEM| over mean |F_RFT| (horizontal, table
+        S3's law at the same states), head first.
+      angle_dem, angle_rft: (M,) per segment, the mean angle (rad) between the force and -v
+        (0: pure drag; above pi/2: a push along the motion), DEM and RFT.
     """
 
     medium: Medium
@@ -137,6 +196,9 @@ class SwimLaw:
     cap_samples: int
     perp_ratio: float
     par_ratio: float
+    magnitude_ratio: np.ndarray
+    angle_dem: np.ndarray
+    angle_rft: np.ndarray
 
     def as_dict(self) -> dict:
         constants = dict(zip(("c_s", "c_f", "c_l", "gamma"), self.side.fit.as_tuple(),
@@ -145,96 +207,91 @@ class SwimLaw:
                 "side_rms_N": self.side.rms_residual, "side_r_squared": self.side.r_squared,
                 "cap_factor": self.cap_factor, "side_samples": self.side_samples,
                 "cap_samples": self.cap_samples, "perp_ratio": self.perp_ratio,
-                "par_ratio": self.par_ratio}
+                "par_ratio": self.par_ratio,
+                **{key: [None if not math.isfinite(x) else float(x)
+                         for x in getattr(self, key)]
+                   for key in ("magnitude_ratio", "angle_dem", "angle_rft")}}
 
 
-def fit_swim_law(records: dict, scenario: Scenario, *, min_speed: float = 1e-3,
+def fit_swim_law(records: dict, poses: dict, scenario: Scenario, *, min_speed: float = 1e-3,
                  start_time: float | None = None, name: str | None = None) -> SwimLaw:
-    """Fit the rod law to a DEM swim's segment records (module docstring). ``scenario``: the
-    run's (its medium is the starting point and keeps its rate law and rod). ``name``: the
-    fitted medium's (default ``<medium>-dem-swim``). Raises ValueError where too few records
-    move or the fitted law is not resistive (:class:`sandfish.media.Medium` says why)."""
-    terms = rod_terms(records, scenario, min_speed=min_speed, start_time=start_time)
+    """Refit the rod law to a DEM swim's records (module docstring) from ``start_time`` (s;
+    default after the scenario's start-up cycles), over segments moving faster than
+    ``min_speed`` (m/s). ``scenario``: the run's, at the run's depth (its medium is the
+    starting point and keeps its rate law and rod). ``name``: the fitted medium's (default
+    ``<medium>-dem-swim``). Raises ValueError where too few records move or the refitted law
+    is not resistive (:class:`sandfish.media.Medium` says why)."""
+    if not (math.isfinite(min_speed) and min_speed >= 0.0):
+        raise ValueError(f"min_speed must be a finite speed >= 0 m/s, got {min_speed!r}")
+    if start_time is None:
+        start_time = scenario.transient_cycles / scenario.frequency
+    t = np.asarray(records["time"], dtype=float) if "time" in records else None
+    _check(records, poses)
+    window = t >= start_time - 1e-12
+    if not window.any():
+        raise ValueError(f"no record lies after start_time = {start_time!r} s")
+    rec = {k: np.asarray(records[k])[window] for k in _RECORD_KEYS}
     med = scenario.medium
-    side = terms.segment > 0
-    if side.sum() < 8:
-        raise ValueError(f"only {int(side.sum())} side records move faster than {min_speed} "
+    states = states_of_records(rec, poses, scenario)
+    rft = rft_at_records(states, scenario)
+    force = np.asarray(rec["force"], dtype=float)[..., :2]
+    a_hat, w_hat, speed, psi = _frame(rec["velocity"], np.asarray(rec["axis"], dtype=float))
+    # what the RFT multiplies the rod's side law by at each record (area, depth, rate)
+    rod_perp, rod_par = med.side_forces(psi)
+    rft_perp = -np.sum(rft.side[..., :2] * w_hat, axis=-1)
+    rft_par = -np.sum(rft.side[..., :2] * a_hat, axis=-1)
+    moving = speed > min_speed
+    no_cap = np.all(rft.cap == 0.0, axis=-1)
+    perp_scale = np.divide(rft_perp, rod_perp, out=np.zeros_like(rft_perp),
+                           where=rod_perp > 1e-9)
+    par_scale = np.divide(rft_par, rod_par, out=np.zeros_like(rft_par), where=rod_par > 1e-9)
+    use = moving & no_cap & (perp_scale > 0) & (par_scale > 0)
+    if use.sum() < 8:
+        raise ValueError(f"only {int(use.sum())} side records move faster than {min_speed} "
                          "m/s: need at least 8 to fit eq. 20")
-    report = fit_force_law(terms.psi[side], terms.f_perp[side], terms.f_par[side], "side",
+    f_perp = -np.sum(force * w_hat, axis=-1)
+    f_par = -np.sum(force * a_hat, axis=-1)
+    report = fit_force_law(psi[use], (f_perp / np.where(use, perp_scale, 1.0))[use],
+                           (f_par / np.where(use, par_scale, 1.0))[use], "side",
                            initial=med.side)
     fit = report.fit
-    head = ~side
-    spec = scenario.spec
+    # the refitted sides' share on the faced segments, then one factor on the RFT's cap force
+    faced = moving & ~no_cap
     cap_factor = 1.0
-    if head.sum() > 0:
-        # the head's force beyond its sides' share, against the medium's cap law there
-        psi_h, depth_h, speed_h = terms.psi[head], terms.depth[head], terms.speed[head]
-        scale_side = spec.segment_lengths[0] * spec.segment_heights[0] / med.rod.side_area
-        scale_cap = (spec.segment_widths[0] * spec.segment_heights[0] / med.rod.cap_area
-                     * scenario.effective_head_drag)
-        rate_side = med.rate.factor(speed_h * np.sin(psi_h), depth_h)
-        # terms hold the head's force as if it were all side: back to newtons per depth factor
-        f_perp = terms.f_perp[head] * rate_side * scale_side
-        f_par = terms.f_par[head] * scale_side
-        beyond_perp = f_perp - scale_side * rate_side * fit.perpendicular(psi_h)
-        beyond_par = f_par - scale_side * fit.parallel(psi_h)
-        normal, shear = med.cap_forces(psi_h)
-        normal = normal * med.rate.factor(speed_h * np.cos(psi_h), depth_h)
-        # the cap's normal force acts against the axial velocity, its shear against the normal
-        model = np.concatenate([scale_cap * normal, scale_cap * shear])
-        data = np.concatenate([beyond_par, beyond_perp])
+    if faced.any():
+        side_fit = (-(par_scale * fit.parallel(psi))[..., None] * a_hat
+                    - (perp_scale * fit.perpendicular(psi))[..., None] * w_hat)
+        beyond = (force - side_fit)[faced].reshape(-1)
+        model = rft.cap[..., :2][faced].reshape(-1)
         denom = float(model @ model)
         if denom > 0.0:
-            cap_factor = max(float(model @ data) / denom, 0.0)
+            cap_factor = max(float(model @ beyond) / denom, 0.0)
     cap = med.cap
-    cap_fit = ForceFit(cap.c_s * cap_factor, cap.c_f * cap_factor, cap.c_l * cap_factor,
-                       cap.gamma)
-    medium = med.with_fits(side=fit, cap=cap_fit, name=name or f"{med.name}-dem-swim")
+    medium = med.with_fits(side=fit, cap=ForceFit(cap.c_s * cap_factor, cap.c_f * cap_factor,
+                                                  cap.c_l * cap_factor, cap.gamma),
+                           name=name or f"{med.name}-dem-swim")
     grid = np.radians(np.linspace(5.0, 90.0, 18))
     own_perp, own_par = med.side_forces(grid)
+    total = np.linalg.norm((rft.side + rft.cap)[..., :2], axis=-1)
+    dem = np.linalg.norm(force, axis=-1)
+    n = moving.sum(axis=0)
+    mean_dem = np.where(moving, dem, 0.0).sum(axis=0)
+    mean_rft = np.where(moving, total, 0.0).sum(axis=0)
+    ratio = np.divide(mean_dem, mean_rft, out=np.full(n.shape, np.nan), where=mean_rft > 0)
+    v_hat = rec["velocity"][..., :2] / np.maximum(speed, 1e-300)[..., None]
+
+    def mean_angle(f):
+        along = -np.sum(f * v_hat, axis=-1)
+        across = np.abs(v_hat[..., 0] * f[..., 1] - v_hat[..., 1] * f[..., 0])
+        angle = np.where(moving, np.arctan2(across, along), 0.0).sum(axis=0)
+        return np.divide(angle, n, out=np.full(n.shape, np.nan), where=n > 0)
+
     return SwimLaw(medium=medium, side=report, cap_factor=cap_factor,
-                   side_samples=int(side.sum()), cap_samples=int(head.sum()),
+                   side_samples=int(use.sum()), cap_samples=int(faced.sum()),
                    perp_ratio=float(np.mean(fit.perpendicular(grid)) / np.mean(own_perp)),
-                   par_ratio=float(np.mean(fit.parallel(grid)) / np.mean(own_par)))
-
-
-def law_records(scenario: Scenario, time, axis, velocity, depth, *,
-                side: ForceFit | None = None, cap_factor: float = 1.0) -> dict:
-    """The segment records a body would log if the grains followed a local law exactly: the
-    inverse of :func:`rod_terms`, to test the split and the fits against a known answer.
-
-    ``time`` (T,) s; ``axis`` (T, M, 2) unit horizontal axes; ``velocity`` (T, M, 3) m/s;
-    ``depth`` (T, M) m. The law: ``side`` (default the scenario medium's) on every segment's
-    sides, and on the head the medium's cap law times ``cap_factor`` (and the scenario's head
-    drag), each scaled as the RFT force scales it. Returns the records'
-    dict (:meth:`sandfish.dem.coupled.DemSwim.segment_records` keys)."""
-    med, spec = scenario.medium, scenario.spec
-    side = med.side if side is None else side
-    t = np.asarray(time, dtype=float)
-    axis = np.asarray(axis, dtype=float)
-    vel = np.asarray(velocity, dtype=float)
-    depth = np.asarray(depth, dtype=float)
-    v = vel[..., :2]
-    speed = np.linalg.norm(v, axis=-1)
-    along = np.sum(v * axis, axis=-1)
-    a_hat = axis * np.where(along < 0.0, -1.0, 1.0)[..., None]
-    normal = v - np.abs(along)[..., None] * a_hat
-    w_hat = normal / np.maximum(np.linalg.norm(normal, axis=-1), 1e-300)[..., None]
-    psi = np.arccos(np.clip(np.abs(along) / np.maximum(speed, 1e-300), 0.0, 1.0))
-    scale = (np.asarray(spec.segment_lengths) * np.asarray(spec.segment_heights)
-             / med.rod.side_area * med.depth_factor(depth))
-    perp = side.perpendicular(psi) * scale * med.rate.factor(speed * np.sin(psi), depth)
-    par = side.parallel(psi) * scale
-    cap_n, cap_s = med.cap_forces(psi[:, 0])
-    cap_scale = (spec.segment_widths[0] * spec.segment_heights[0] / med.rod.cap_area
-                 * scenario.effective_head_drag * med.depth_factor(depth[:, 0]) * cap_factor)
-    par[:, 0] += cap_scale * cap_n * med.rate.factor(speed[:, 0] * np.cos(psi[:, 0]),
-                                                     depth[:, 0])
-    perp[:, 0] += cap_scale * cap_s
-    force = np.zeros_like(vel)
-    force[..., :2] = -par[..., None] * a_hat - perp[..., None] * w_hat
-    return {"time": t, "psi": psi, "depth": depth, "velocity": vel, "force": force,
-            "axis": axis}
+                   par_ratio=float(np.mean(fit.parallel(grid)) / np.mean(own_par)),
+                   magnitude_ratio=ratio, angle_dem=mean_angle(force),
+                   angle_rft=mean_angle((rft.side + rft.cap)[..., :2]))
 
 
 # Ref: section 5 and figure 6a: the RFT with "the net force on each element (excluding the
@@ -243,7 +300,7 @@ PAPER_BODY_SCALE = 0.5
 
 
 def body_scaled(medium: Medium, factor: float = PAPER_BODY_SCALE) -> Medium:
-    """``medium`` with its side law (every element but the leading cap) times ``factor`` in
+    """``medium`` with its side law (every element but the leading faces) times ``factor`` in
     (0, 1]: the paper's own correction of the RFT (section 5, figure 6a) at 0.5."""
     if not (isinstance(factor, (int, float)) and not isinstance(factor, bool)
             and 0.0 < factor <= 1.0):

@@ -20,8 +20,8 @@ same depth (:func:`sandfish.swim.simulate`), which split the RFT's overshoot int
 4. ``held_out``: the law fitted to another run in the same medium applied to this one: the
    correction proposed, judged on points it was not fitted to.
 
-and the locality numbers of :func:`sandfish.dem.locality.compare_with_rod_law` (DEM force
-magnitude over the rod law's per segment, head against tail, and their directions). Where the
+and, per segment, the DEM force against the RFT's in the same state (magnitude ratio, the
+angles of both from -v: :class:`sandfish.dem.swim_law.SwimLaw`). Where the
 tapered sandfish has runs at two frequencies, eta also comes from the slope of v_x / lambda
 against f, as the paper measured it (section 2).
 """
@@ -39,7 +39,6 @@ from pathlib import Path
 import numpy as np
 
 from sandfish.dem.fit import save_medium
-from sandfish.dem.locality import compare_with_rod_law
 from sandfish.dem.swim_law import body_scaled, fit_swim_law
 from sandfish.dem.swim_summary import collect
 from sandfish.io import atomic_path, write_json_atomic
@@ -136,11 +135,13 @@ def _point_of(result: dict) -> Point:
                      f"{result.get('shape')} {result['medium']} {result['frequency']} Hz")
 
 
-def _load_run(folder: Path) -> tuple[Point, dict, dict]:
+def _load_run(folder: Path) -> tuple[Point, dict, dict, dict]:
+    """(point, result, segment records, pose records) of a run folder."""
     result = json.loads((folder / "result.json").read_text())
     with np.load(folder / "segments.npz", allow_pickle=False) as z:
-        records = {k: z[k] for k in z.files}
-    return _point_of(result), result, records
+        records = {k: z[k] for k in z.files if not k.startswith("pose_")}
+        poses = {k[5:]: z[k] for k in z.files if k.startswith("pose_")}
+    return _point_of(result), result, records, poses
 
 
 def _swim_eta(scenario: Scenario, medium) -> float:
@@ -159,14 +160,13 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> dict:
     folders = sorted(p.parent for p in Path(runs_dir).glob("*/result.json"))
     runs = [_load_run(f) for f in folders]
     entries, laws = [], {}
-    for folder, (point, result, records) in zip(folders, runs, strict=True):
+    for folder, (point, result, records, poses) in zip(folders, runs, strict=True):
         sc = point.scenario().replace(depth=result["depth"])
-        law = fit_swim_law(records, sc)
+        law = fit_swim_law(records, poses, sc)
         laws[point.name] = law
         # the correction, at RFT cost: `sandfish swim --medium-file <run>/swim-law-medium.json`
         save_medium(folder / SWIM_LAW_MEDIUM, law.medium,
                     fitted_to=f"the DEM swim {point.name} (sandfish.dem.swim_law.fit_swim_law)")
-        loc = compare_with_rod_law(records, sc)
         dem_rod = _DEM_ROD_MEDIA.get(sc.medium_name)
         dem_rod_eta = None
         if dem_rod is not None and (Path(root) / dem_rod).is_file():
@@ -185,13 +185,11 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> dict:
             "bed_volume_fraction": result["bed_volume_fraction"],
             "wall_time_s": result["wall_time_s"], "steps": result["steps"],
             "momentum_residual": result["momentum_residual"],
-            "locality": {"magnitude_ratio": [_finite(x) for x in loc.magnitude_ratio],
-                         "angle_rft": [_finite(x) for x in loc.angle_rft],
-                         "angle_dem": [_finite(x) for x in loc.angle_dem],
-                         "head_over_tail": _finite(loc.head_over_tail)},
+            "per_segment": {key: law.as_dict()[key]
+                            for key in ("magnitude_ratio", "angle_dem", "angle_rft")},
             "held_out": [],
         })
-    for entry, (point, result, _) in zip(entries, runs, strict=True):
+    for entry, (point, result, _, _) in zip(entries, runs, strict=True):
         sc = point.scenario().replace(depth=result["depth"])
         for other, law in laws.items():
             if other != point.name and law.medium.grains == sc.medium.grains and (
@@ -256,23 +254,21 @@ def markdown(report: dict | None) -> list[str]:
         out.append(f"Slope of v_x / lambda against f ({s['shape']}, {s['medium']}, "
                    f"{', '.join(f'{f:g}' for f in s['frequencies'])} Hz): eta = "
                    f"{s['eta_slope']:.3f}.")
-    out += ["", "### The force law the swimming body meets (per segment, DEM over the rod law)",
-            "", "| run | |F_DEM| / |F_rod|, head .. tail (quartiles of the body) | front "
-            "quarter / back quarter | angle from -v, DEM (rad, head .. tail) | rod law "
-            "| swim law: F_perp, F_par over table S3's | cap factor |",
-            "|---|---|---|---|---|---|---|"]
+    out += ["", "### The force the swimming body meets, per segment: DEM against RFT in the "
+            "same state", "", "The RFT is table S3's law (`GranularForce`) at each record's "
+            "state, rebuilt from the run's poses; quarters of the body from the head.", "",
+            "| run | mean |F_DEM| / mean |F_RFT| by quarter | angle from -v, DEM (rad) "
+            "| angle from -v, RFT | swim law: F_perp, F_par over table S3's | cap factor |",
+            "|---|---|---|---|---|---|"]
+
+    def quarters(values):
+        arr = np.array([np.nan if x is None else x for x in values])
+        return ", ".join(f"{np.nanmean(q):.2f}" for q in np.array_split(arr, 4))
+
     for e in report["runs"]:
-        loc = e["locality"]
-        ratio = np.array([np.nan if x is None else x for x in loc["magnitude_ratio"]])
-        quarters = [np.nanmean(q) for q in np.array_split(ratio, 4)]
-        ang_d = np.array([np.nan if x is None else x for x in loc["angle_dem"]])
-        ang_r = np.array([np.nan if x is None else x for x in loc["angle_rft"]])
-        q = max(1, ang_d.size // 4)
-        law = e["swim_law"]
-        out.append(f"| {e['name']} | {', '.join(f'{x:.2f}' for x in quarters)} | "
-                   f"{_f(loc['head_over_tail'], 2)} | {np.nanmean(ang_d[:q]):.2f} .. "
-                   f"{np.nanmean(ang_d[-q:]):.2f} | {np.nanmean(ang_r[:q]):.2f} .. "
-                   f"{np.nanmean(ang_r[-q:]):.2f} | "
+        seg, law = e["per_segment"], e["swim_law"]
+        out.append(f"| {e['name']} | {quarters(seg['magnitude_ratio'])} | "
+                   f"{quarters(seg['angle_dem'])} | {quarters(seg['angle_rft'])} | "
                    f"{law['perp_ratio']:.2f}, {law['par_ratio']:.2f} | {law['cap_factor']:.2f} |")
     if report["not_run"]:
         out += ["", f"Not run yet: {', '.join(report['not_run'])}."]
