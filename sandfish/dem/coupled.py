@@ -527,7 +527,7 @@ class DemSwim:
     def n_samples(self) -> int:
         return self.scenario.n_samples
 
-    def _record_segments(self, load: np.ndarray, state) -> None:
+    def _record_segments(self, load: np.ndarray, state, t_state: float) -> None:
         m = len(self.geoms)
         centers, rotations, vel = state[0][:m], state[1][:m], state[2][:m]
         axis = rotations[:, :, 0]
@@ -536,7 +536,7 @@ class DemSwim:
         cos_psi = np.abs(np.sum(vh * axis[:, :2], axis=1)) / np.maximum(
             speed * np.linalg.norm(axis[:, :2], axis=1), 1e-300)
         psi = np.where(speed > 0.0, np.arccos(np.clip(cos_psi, 0.0, 1.0)), np.nan)
-        self.records["time"].append(self.data.time)
+        self.records["time"].append(t_state)
         self.records["psi"].append(psi)
         self.records["depth"].append(self.surface_z - centers[:, 2])
         self.records["velocity"].append(vel)
@@ -561,9 +561,10 @@ class DemSwim:
                     if first:
                         mujoco.mj_forward(self.model, self.data)
                         state = self.coupling.segment_state()
+                        t_state = self.data.time
                     load = self.coupling.exchange(control)
                     if first:
-                        self._record_segments(load, state)
+                        self._record_segments(load, state, t_state)
                         first = False
                 self.recorder.record(self.data)
                 self.sample = k
@@ -638,11 +639,12 @@ class DemSwim:
 
     # --- results ------------------------------------------------------------------------------
     def segment_records(self) -> dict[str, np.ndarray]:
-        """Per sampled exchange (T) and segment (M): ``time`` (T,), ``psi`` (T, M; rad, angle
-        between the segment's horizontal velocity and its axis, NaN at rest), ``depth`` (T, M;
-        m below the free surface), ``velocity`` (T, M, 3; m/s), ``force`` (T, M, 3; N, the
-        DEM's force on the segment over the exchange), ``axis`` (T, M, 2; the unit horizontal
-        direction of the segment's long axis, snout-ward). World frame."""
+        """Per sampled exchange (T) and segment (M): ``time`` (T,; s, the state's: the
+        exchange's start, when the pose of the sample before was recorded), ``psi`` (T, M;
+        rad, angle between the segment's horizontal velocity and its axis, NaN at rest),
+        ``depth`` (T, M; m below the free surface), ``velocity`` (T, M, 3; m/s), ``force``
+        (T, M, 3; N, the DEM's force on the segment over the exchange), ``axis`` (T, M, 2; the
+        unit horizontal direction of the segment's long axis, snout-ward). World frame."""
         return {k: np.array(v) for k, v in self.records.items()}
 
     def result(self) -> tuple[SwimResult, dict]:

@@ -98,9 +98,12 @@ def states_of_records(records: dict, poses: dict, scenario: Scenario) -> RecordS
     qvel = np.zeros((t_rec.size, model.nv))
     jacp = np.zeros((3, model.nv))
     error = 0.0
+    spacing = float(np.min(np.diff(t_pose))) if t_pose.size > 1 else math.inf
     for k, t in enumerate(t_rec):
-        j = int(np.argmin(np.abs(t_pose - t)))
-        if abs(t_pose[j] - t) > 1e-9:
+        # the pose at the record's time (runs before the records carried their state's time
+        # stamped them one exchange later: the last pose before, well within a sample)
+        j = int(np.searchsorted(t_pose, t + 1e-9)) - 1
+        if j < 0 or t - t_pose[j] > 0.25 * spacing:
             raise ValueError(f"record {k} at t = {t!r} s has no pose at its time")
         data.qpos[:] = model.qpos0
         data.qpos[yaw] = poses["head_yaw"][j]
