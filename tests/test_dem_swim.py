@@ -131,6 +131,9 @@ def test_robot_swims_forward_momentum_every_exchange(robot_bed, tmp_path):
     assert math.isfinite(res.eta) and 0.05 < res.eta < 1.0, res.eta
     rec = run.segment_records()
     assert rec["force"].shape == (8, 7, 3) and rec["psi"].shape == (8, 7)
+    # each record is the state at a sample's start, where the pose before it was taken
+    np.testing.assert_array_equal(rec["time"], np.array(run.recorder.rec["time"])[:-1])
+    np.testing.assert_allclose(np.linalg.norm(rec["axis"], axis=-1), 1.0, rtol=1e-12)
     assert np.all(np.isfinite(rec["force"]))
     psi = rec["psi"][np.isfinite(rec["psi"])]
     assert np.all((psi >= 0) & (psi <= math.pi / 2))
@@ -215,6 +218,8 @@ def test_cli_dem_swim_json(robot_bed, tmp_path, capsys):
         assert key in obj and math.isfinite(obj[key]), key
     assert obj["momentum_residual"] < 1e-11
     assert (out / "run.npz").exists() and (out / "segments.npz").exists()
+    with np.load(out / "segments.npz") as z:  # the records and the poses they belong to
+        assert {"time", "force", "axis", "pose_time", "pose_joint_angles"} <= set(z.files)
     assert (out / "dem_0.npz").exists() and (out / "dem_1.npz").exists()
 
 
