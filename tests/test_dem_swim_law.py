@@ -10,11 +10,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from sandfish.dem.swim_law import body_scaled, fit_swim_law, states_of_records
+from sandfish.dem.swim_law import (
+    body_scaled,
+    fit_body_scale,
+    fit_swim_law,
+    states_of_records,
+)
 from sandfish.granular.force import GranularForce
 from sandfish.media import ForceFit
 from sandfish.scenario import Scenario
-from sandfish.swim import bare_body
+from sandfish.swim import bare_body, simulate
 
 SCENARIO = Scenario("sandfish", "glass-3mm-lp", shape="tapered", n_segments=50,
                     transient_cycles=1.0, frequency=2.0, depth=0.05)
@@ -117,3 +122,13 @@ def test_the_papers_body_scaling_halves_the_sides_only():
     for bad in (0.0, 1.5, float("nan"), True):
         with pytest.raises(ValueError, match="factor"):
             body_scaled(med, bad)
+
+
+def test_the_sides_factor_that_swims_at_a_given_eta_is_found():
+    robot = Scenario("robot", cycles=1.0, transient_cycles=0.5)
+    target = simulate(robot.replace(medium=body_scaled(robot.medium, 0.4))).eta
+    assert fit_body_scale(robot, target) == pytest.approx(0.4, abs=2e-3)
+    with pytest.raises(ValueError, match="outside"):
+        fit_body_scale(robot, 0.999)
+    with pytest.raises(ValueError, match="eta"):
+        fit_body_scale(robot, float("nan"))

@@ -51,8 +51,12 @@ def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
     assert entry["rft_swim_law_eta"] == pytest.approx(reference, rel=1e-4)
     (held,) = entry["held_out"]
     assert held["fitted_on"] == "sandfish-tapered-lp-4hz"
-    assert held["eta"] == pytest.approx(reference, rel=1e-4)
-    assert held["error"] == pytest.approx(held["eta"] / 0.5 - 1.0)
+    assert held["swim_law_eta"] == pytest.approx(reference, rel=1e-4)
+    assert held["swim_law_error"] == pytest.approx(held["swim_law_eta"] / 0.5 - 1.0)
+    # the sides' factor that swims the scenario at the (fake) DEM eta 0.5 of the other run
+    scale = runs["sandfish-tapered-lp-4hz"]["body_scale"]
+    assert 0.02 < scale < 1.0 and held["body_scale"] == scale
+    assert held["body_scale_eta"] is not None
     assert entry["swim_law"]["perp_ratio"] == pytest.approx(1.0, rel=1e-4)
     np.testing.assert_allclose(entry["per_segment"]["magnitude_ratio"], 1.0, rtol=1e-9)
     assert entry["rft_dem_rod_eta"] is None  # no docs/dem medium under tmp_path

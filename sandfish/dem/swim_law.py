@@ -45,7 +45,7 @@ from sandfish.media import FitReport, ForceFit, Medium, fit_force_law
 from sandfish.scenario import Scenario
 
 __all__ = ["RecordStates", "states_of_records", "RftAtRecords", "rft_at_records", "SwimLaw",
-           "fit_swim_law", "PAPER_BODY_SCALE", "body_scaled"]
+           "fit_swim_law", "PAPER_BODY_SCALE", "body_scaled", "fit_body_scale"]
 
 _RECORD_KEYS = ("time", "depth", "velocity", "force", "axis")
 _POSE_KEYS = ("time", "head_yaw", "joint_angles", "snout")
@@ -312,3 +312,34 @@ def body_scaled(medium: Medium, factor: float = PAPER_BODY_SCALE) -> Medium:
     return medium.with_fits(side=ForceFit(side.c_s * factor, side.c_f * factor,
                                           side.c_l * factor, side.gamma),
                             name=f"{medium.name}-body-x{factor:g}")
+
+
+def fit_body_scale(scenario: Scenario, eta: float, *, lo: float = 0.02, hi: float = 1.0,
+                   tol: float = 1e-3) -> float:
+    """The side-law factor (:func:`body_scaled`) in [``lo``, ``hi``] at which the MuJoCo-RFT
+    swims ``scenario`` with wave efficiency ``eta`` (a DEM swim's): bisection on
+    :func:`sandfish.swim.simulate`, eta rising with the factor (a weaker body against the same
+    head drags less). ``tol``: on the factor. Raises ValueError if ``eta`` lies outside what
+    the factors in [lo, hi] give."""
+    from sandfish.swim import simulate
+
+    if not (math.isfinite(eta) and 0.0 < eta < 1.0):
+        raise ValueError(f"eta must be a wave efficiency in (0, 1), got {eta!r}")
+    if not (0.0 < lo < hi <= 1.0):
+        raise ValueError(f"need 0 < lo < hi <= 1, got lo={lo!r}, hi={hi!r}")
+
+    def eta_at(factor: float) -> float:
+        return float(simulate(scenario.replace(medium=body_scaled(scenario.medium,
+                                                                  factor))).eta)
+
+    e_lo, e_hi = eta_at(lo), eta_at(hi)
+    if not (e_lo <= eta <= e_hi):
+        raise ValueError(f"eta = {eta:.4g} lies outside [{e_lo:.4g}, {e_hi:.4g}], what side "
+                         f"factors in [{lo:g}, {hi:g}] give for this scenario")
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if eta_at(mid) < eta:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)

@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from sandfish.dem.fit import save_medium
-from sandfish.dem.swim_law import body_scaled, fit_swim_law
+from sandfish.dem.swim_law import body_scaled, fit_body_scale, fit_swim_law
 from sandfish.dem.swim_summary import collect
 from sandfish.io import atomic_path, write_json_atomic
 from sandfish.media import medium_from_dict
@@ -150,8 +150,13 @@ def _swim_eta(scenario: Scenario, medium) -> float:
     return float(simulate(scenario.replace(medium=medium)).eta)
 
 
-def _finite(x):
-    return None if x is None or not np.isfinite(x) else float(x)
+def _body_scale(scenario: Scenario, eta) -> float | None:
+    """The side-law factor that swims ``scenario`` at the DEM's ``eta``, None where none in
+    (0, 1] does (:func:`sandfish.dem.swim_law.fit_body_scale`)."""
+    try:
+        return fit_body_scale(scenario, float(eta))
+    except ValueError:
+        return None
 
 
 def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> dict:
@@ -179,6 +184,7 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> dict:
             "v_x": result["v_x"], "lambda": result["lambda"], "rft_eta": result["rft_eta"],
             "rft_dem_rod_eta": dem_rod_eta, "rft_swim_law_eta": _swim_eta(sc, law.medium),
             "rft_body_half_eta": _swim_eta(sc, body_scaled(sc.medium)),
+            "body_scale": _body_scale(sc, result["eta"]),
             "swim_law": law.as_dict(), "grains": result["grains"],
             "footprint_m": result["footprint_m"], "fill_height_m": result["fill_height_m"],
             "packing_near_body": result["packing_near_body"],
@@ -189,14 +195,22 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> dict:
                             for key in ("magnitude_ratio", "angle_dem", "angle_rft")},
             "held_out": [],
         })
+    scales = {e["name"]: e["body_scale"] for e in entries}
     for entry, (point, result, _, _) in zip(entries, runs, strict=True):
         sc = point.scenario().replace(depth=result["depth"])
         for other, law in laws.items():
             if other != point.name and law.medium.grains == sc.medium.grains and (
                     law.medium.volume_fraction == sc.medium.volume_fraction):
                 eta = _swim_eta(sc, law.medium)
-                entry["held_out"].append({"fitted_on": other, "eta": eta,
-                                          "error": eta / entry["eta"] - 1.0})
+                held = {"fitted_on": other, "swim_law_eta": eta,
+                        "swim_law_error": eta / entry["eta"] - 1.0,
+                        "body_scale": scales[other], "body_scale_eta": None,
+                        "body_scale_error": None}
+                if scales[other] is not None:
+                    eta = _swim_eta(sc, body_scaled(sc.medium, scales[other]))
+                    held["body_scale_eta"] = eta
+                    held["body_scale_error"] = eta / entry["eta"] - 1.0
+                entry["held_out"].append(held)
     slopes = []
     for shape in ("tapered", "uniform"):
         for medium in ("glass-3mm-lp", "glass-3mm-cp"):
@@ -237,18 +251,28 @@ def markdown(report: dict | None) -> list[str]:
            "law of the project's DEM rod drags (3 mm glass); and with the law refitted to the "
            "run's own segment forces (`sandfish.dem.swim_law`), its own and another run's.",
            "",
-           "| run | grains | wall (s) | DEM eta | paper | RFT, table S3 | RFT, body x 0.5 "
-           "| RFT, DEM rod law | RFT, own swim law | RFT, swim law of another run (error) |",
+           "| run | grains | wall (s) | DEM eta | paper | RFT, table S3 | RFT, sides x 0.5 "
+           "| RFT, DEM rod law | RFT, own swim law | sides factor fitted to DEM eta |",
            "|---|---|---|---|---|---|---|---|---|---|"]
     for e in report["runs"]:
         paper_eta = paper_target(e["body"], e["shape"], e["medium"], e["n_segments"])
         paper = "-" if paper_eta is None else paper_eta.quote()
-        held = "; ".join(f"{h['eta']:.3f} from {h['fitted_on']} ({100 * h['error']:+.0f} %)"
-                         for h in e["held_out"]) or "-"
         out.append(f"| {e['name']} | {e['grains']:,} | {e['wall_time_s']:.0f} | "
                    f"{_f(e['eta'])} | {paper} | {_f(e['rft_eta'])} | "
                    f"{_f(e['rft_body_half_eta'])} | {_f(e['rft_dem_rod_eta'])} | "
-                   f"{_f(e['rft_swim_law_eta'])} | {held} |")
+                   f"{_f(e['rft_swim_law_eta'])} | {_f(e['body_scale'])} |")
+    held = [(e, h) for e in report["runs"] for h in e["held_out"]]
+    if held:
+        out += ["", "Held out: each correction fitted on one run, applied to another in the "
+                "same medium (RFT eta, its error against that run's DEM eta).", "",
+                "| run | fitted on | own swim law of that run | sides factor of that run |",
+                "|---|---|---|---|"]
+        for e, h in held:
+            by_scale = ("-" if h["body_scale_eta"] is None else
+                        f"{h['body_scale_eta']:.3f} ({100 * h['body_scale_error']:+.0f} %, "
+                        f"factor {h['body_scale']:.3f})")
+            out.append(f"| {e['name']} | {h['fitted_on']} | {h['swim_law_eta']:.3f} "
+                       f"({100 * h['swim_law_error']:+.0f} %) | {by_scale} |")
     out.append("")
     for s in report["eta_slope"]:
         out.append(f"Slope of v_x / lambda against f ({s['shape']}, {s['medium']}, "
