@@ -284,37 +284,6 @@ def test_a_dem_swim_point_runs_through_a_sweep_and_is_reused(monkeypatch, tmp_pa
     assert again.rows == first.rows
 
 
-def test_locality_report_recovers_a_known_force_field():
-    # Records built from the rod law itself, rotated into random velocity directions: the DEM
-    # forces equal the RFT's (ratio 1, same angles); scaled by 0.6 on the back half of the body
-    # they show as a magnitude ratio of 0.6 there and a head-over-tail ratio of 1/0.6.
-    from sandfish.dem.locality import compare_with_rod_law, rod_law_in_velocity_frame
-
-    sc = Scenario("robot")
-    rng = np.random.default_rng(4)
-    t, m = 40, sc.n_segments
-    psi = rng.uniform(0.05, 1.5, (t, m))
-    depth = rng.uniform(0.03, 0.08, (t, m))
-    speed = rng.uniform(0.01, 0.3, (t, m))
-    phi = rng.uniform(-math.pi, math.pi, (t, m))
-    local = rod_law_in_velocity_frame(sc, psi, depth, speed)
-    c, s = np.cos(phi), np.sin(phi)
-    world = np.stack([c * local[..., 0] - s * local[..., 1],
-                      s * local[..., 0] + c * local[..., 1], np.zeros((t, m))], axis=-1)
-    velocity = np.stack([speed * c, speed * s, np.zeros((t, m))], axis=-1)
-    records = {"psi": psi, "depth": depth, "velocity": velocity, "force": world}
-    same = compare_with_rod_law(records, sc)
-    np.testing.assert_allclose(same.magnitude_ratio, 1.0, rtol=1e-12)
-    np.testing.assert_allclose(same.angle_dem, same.angle_rft, rtol=1e-12)
-    assert np.all(same.samples == t)
-    damped = dict(records, force=world * np.where(np.arange(m) >= m // 2, 0.6, 1.0)[:, None])
-    rep = compare_with_rod_law(damped, sc)
-    np.testing.assert_allclose(rep.magnitude_ratio[m // 2:], 0.6, rtol=1e-12)
-    assert rep.head_over_tail == pytest.approx(1 / 0.6)
-    with pytest.raises(ValueError, match="min_speed"):
-        compare_with_rod_law(records, sc, min_speed=-1.0)
-
-
 def test_swim_summary_collects_complete_runs_only(tmp_path):
     from sandfish.dem.swim_summary import SUMMARY_KEYS, collect, main
 

@@ -132,3 +132,17 @@ def test_the_sides_factor_that_swims_at_a_given_eta_is_found():
         fit_body_scale(robot, 0.999)
     with pytest.raises(ValueError, match="eta"):
         fit_body_scale(robot, float("nan"))
+
+
+def test_the_per_segment_comparison_sees_a_weaker_back_half():
+    # the DEM forces equal the RFT's (ratio 1, same angles); scaled by 0.6 on the back half
+    # of the body they show as a magnitude ratio of 0.6 there, the angles unchanged
+    rec, poses, _, _ = records_of_states(SCENARIO, SCENARIO.medium, seed=2)
+    same = fit_swim_law(rec, poses, SCENARIO)
+    np.testing.assert_allclose(same.angle_dem, same.angle_rft, rtol=1e-9)
+    m = SCENARIO.n_segments
+    damped = dict(rec, force=rec["force"] * np.where(np.arange(m) >= m // 2, 0.6, 1.0)[:, None])
+    law = fit_swim_law(damped, poses, SCENARIO)
+    np.testing.assert_allclose(law.magnitude_ratio[m // 2:], 0.6, rtol=1e-9)
+    np.testing.assert_allclose(law.magnitude_ratio[:m // 2], 1.0, rtol=1e-9)
+    np.testing.assert_allclose(law.angle_dem, same.angle_dem, rtol=1e-9)
