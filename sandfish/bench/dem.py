@@ -93,7 +93,7 @@ def run(quick: bool) -> list[Row]:
             Row("dem", f"LIGGGHTS 3.8, 2 ranks, {law}", best["lig-2"], "particle-steps/s",
                 note),
             Row("dem", f"ratio ours(1 thread) / LIGGGHTS(1 rank), {law}",
-                best["ours-1"] / best["lig-1"], "x", "goal >= 1.5" if goal else ""),
+                best["ours-1"] / best["lig-1"], "x", "goal >= 1.5"),
             Row("dem", f"ratio ours({max_threads} threads) / LIGGGHTS(2 ranks), {law}",
                 best["ours-n"] / best["lig-2"], "x", "goal >= 1" if goal else ""),
         ]
