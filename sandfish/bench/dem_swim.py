@@ -73,15 +73,8 @@ def coupling_cost(exchanges: int = 40, repeats: int = 3) -> dict:
             coupling.exchange(control)
         return (time.perf_counter() - t0) / exchanges
 
-    def dem_with_body():
-        system = copy.deepcopy(start_dem)
-        t0 = time.perf_counter()
-        for _ in range(exchanges):
-            system.step(steps, keep_list=True)
-        return (time.perf_counter() - t0) / exchanges
-
-    def bare_calls():
-        system = copy.deepcopy(bare)
+    def ten_step_calls(start):
+        system = copy.deepcopy(start)
         t0 = time.perf_counter()
         for _ in range(exchanges):
             system.step(steps, keep_list=True)
@@ -95,8 +88,10 @@ def coupling_cost(exchanges: int = 40, repeats: int = 3) -> dict:
 
     best: dict[str, float] = {}
     for _ in range(repeats):
-        for name, block in (("coupled", coupled), ("dem_with_body", dem_with_body),
-                            ("bare_calls", bare_calls), ("bare_one_call", bare_one_call)):
+        for name, block in (("coupled", coupled),
+                            ("dem_with_body", lambda: ten_step_calls(start_dem)),
+                            ("bare_calls", lambda: ten_step_calls(bare)),
+                            ("bare_one_call", bare_one_call)):
             best[name] = min(best.get(name, np.inf), block())
     n = start_dem.n
     return {**best, "grains": n, "dem_steps": steps,
