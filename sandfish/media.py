@@ -530,7 +530,8 @@ class FitReport:
 
 
 def fit_force_law(psi: Sequence[float], f_perp: Sequence[float], f_par: Sequence[float],
-                  surface: str = "side", initial: ForceFit | None = None) -> FitReport:
+                  surface: str = "side", initial: ForceFit | None = None,
+                  resistive: bool = False) -> FitReport:
     """Least-squares fit of eq. 20 to measured (psi, F_perp, F_par) points.
 
     Args:
@@ -540,6 +541,9 @@ def fit_force_law(psi: Sequence[float], f_perp: Sequence[float], f_par: Sequence
         the force along the rod axis on the cap).
       surface: "side" or "cap"; for caps the law is evaluated at pi/2 - psi.
       initial: starting constants (default: 3 mm LP preset of the same surface).
+      resistive: constrain the fit to resistive constants (C_F >= 0 and C_F + C_L >= 0, beside
+        C_S >= 0 and gamma > 0: :meth:`ForceFit.resistance_problem`), for noisy data whose
+        free optimum would push back somewhere (a DEM swimmer's segments).
     """
     if surface not in ("side", "cap"):
         raise ValueError(f"surface must be 'side' or 'cap', got {surface!r}")
@@ -558,14 +562,22 @@ def fit_force_law(psi: Sequence[float], f_perp: Sequence[float], f_par: Sequence
         preset = MEDIA["glass-3mm-lp"]
         initial = preset.cap if surface == "cap" else preset.side
 
+    # resistive: fit (C_S, C_F, C_F + C_L, gamma) with all four bounded below
+    def constants(x):
+        return (x[0], x[1], x[2] - x[1], x[3]) if resistive else tuple(x)
+
     def residual(x):
-        f = ForceFit(*x)
+        f = ForceFit(*constants(x))
         return np.concatenate([f.perpendicular(arg) - fp, f.parallel(arg) - fa])
 
-    sol = optimize.least_squares(
-        residual, x0=np.array(initial.as_tuple()),
-        bounds=([0.0, -np.inf, -np.inf, 1e-6], [np.inf, np.inf, np.inf, np.inf]),
-        x_scale="jac")
+    x0 = np.array(initial.as_tuple())
+    lower = [0.0, -np.inf, -np.inf, 1e-6]
+    if resistive:
+        x0 = np.array([x0[0], max(x0[1], 0.0), max(x0[1] + x0[2], 0.0), x0[3]])
+        lower = [0.0, 0.0, 0.0, 1e-6]
+    sol = optimize.least_squares(residual, x0=x0, bounds=(lower, [np.inf] * 4),
+                                 x_scale="jac")
+    sol.x = np.array(constants(sol.x))
     res = sol.fun
     data = np.concatenate([fp, fa])
     ss_tot = float(np.sum((data - data.mean()) ** 2))

@@ -95,3 +95,22 @@ def test_medium_from_table_round_trip():
 def test_invalid_medium_constants_rejected():
     with pytest.raises(ValueError, match="volume_fraction"):
         media.Medium("x", ForceFit(1, 1, 0, 1), ForceFit(1, 1, 0, 1), media.ROD_3MM, 1.5)
+
+
+def test_a_resistive_fit_keeps_the_force_opposing_the_motion():
+    # F_par measured with a push-back near psi = 90 deg: the free fit follows it (C_F < 0),
+    # the resistive fit stays at C_F >= 0 and C_F + C_L >= 0 and so makes a valid Medium
+    psi = np.linspace(0.0, np.pi / 2, 40)
+    truth = ForceFit(3.4, -0.08, 0.35, 0.93)
+    f_perp, f_par = truth.perpendicular(psi), truth.parallel(psi)
+    free = fit_force_law(psi, f_perp, f_par, "side")
+    assert free.fit.resistance_problem("side") is not None
+    held = fit_force_law(psi, f_perp, f_par, "side", resistive=True)
+    assert held.fit.resistance_problem("side") is None
+    assert held.fit.c_f >= 0.0 and held.fit.c_f + held.fit.c_l >= 0.0
+    assert held.rms_residual < 0.05
+    # where the free optimum is resistive the constraint changes nothing
+    med = MEDIA["glass-3mm-lp"]
+    p, a = med.side_forces(psi)
+    np.testing.assert_allclose(fit_force_law(psi, p, a, "side", resistive=True).fit.as_tuple(),
+                               med.side.as_tuple(), rtol=1e-6, atol=1e-8)

@@ -222,8 +222,9 @@ def fit_swim_law(records: dict, poses: dict, scenario: Scenario, *, min_speed: f
     default after the scenario's start-up cycles), over segments moving faster than
     ``min_speed`` (m/s). ``scenario``: the run's, at the run's depth (its medium is the
     starting point and keeps its rate law and rod). ``name``: the fitted medium's (default
-    ``<medium>-dem-swim``). Raises ValueError where too few records move or the refitted law
-    is not resistive (:class:`sandfish.media.Medium` says why)."""
+    ``<medium>-dem-swim``). The side fit is held to resistive constants (C_F >= 0 and C_F + C_L
+    >= 0: the DEM's noisy forces can otherwise put a push-back near psi = 90 deg). Raises
+    ValueError where too few records move."""
     if not (math.isfinite(min_speed) and min_speed >= 0.0):
         raise ValueError(f"min_speed must be a finite speed >= 0 m/s, got {min_speed!r}")
     if start_time is None:
@@ -256,7 +257,7 @@ def fit_swim_law(records: dict, poses: dict, scenario: Scenario, *, min_speed: f
     f_par = -np.sum(force * a_hat, axis=-1)
     report = fit_force_law(psi[use], (f_perp / np.where(use, perp_scale, 1.0))[use],
                            (f_par / np.where(use, par_scale, 1.0))[use], "side",
-                           initial=med.side)
+                           initial=med.side, resistive=True)
     fit = report.fit
     # the refitted sides' share on the faced segments, then one factor on the RFT's cap force
     faced = moving & ~no_cap
