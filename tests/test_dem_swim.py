@@ -18,11 +18,13 @@ import pytest
 from sandfish.cli import main as cli_main
 from sandfish.dem.coupled import (
     MODES,
+    BedTooSmall,
     CouplingNumerics,
     DemSwim,
     drag_segment,
     mode_table,
     plan_bed,
+    swim_reach,
 )
 from sandfish.dem.engine import Box, DemSystem
 from sandfish.dem.intruders import SHAPE_BOX, SHAPE_CYLINDER, bodies_overlap_mask
@@ -91,8 +93,16 @@ def test_mode_table_grains():
     assert rows[("paper", "sandfish")]["footprint_m"] == (0.25, 0.24)  # section 3
     assert rows[("paper", "sandfish")]["fill_height_m"] == 0.17
     # tiny beds stay small enough for tests, paper beds hold a few 1e5 grains
-    assert rows[("tiny", "robot")]["grains"] < 15_000
+    assert plan_bed(ROBOT, "tiny").grains < 20_000
     assert rows[("paper", "sandfish")]["grains"] > 300_000
+    # a clearance bed is longer by the farthest the body can swim: a wavelength per cycle
+    lo, hi = np.array(plan_bed(ROBOT, "tiny").shape_lo), np.array(plan_bed(ROBOT, "tiny").shape_hi)
+    size = MODES["tiny"]["robot"]
+    assert swim_reach(ROBOT) == pytest.approx(0.5 * (hi[0] - lo[0]))
+    assert plan_bed(ROBOT, "tiny").footprint[0] == pytest.approx(
+        hi[0] - lo[0] + swim_reach(ROBOT) + size.ahead + size.behind)
+    longer = plan_bed(ROBOT.replace(cycles=1.5), "tiny").footprint[0]
+    assert longer == pytest.approx(plan_bed(ROBOT, "tiny").footprint[0] + (hi[0] - lo[0]))
     assert set(MODES) == {"tiny", "user", "paper"}
     with pytest.raises(ValueError, match="mode"):
         plan_bed(ROBOT, "huge")
@@ -244,6 +254,24 @@ def test_knuckle_geometry():
         np.testing.assert_allclose(centers[7 + i], back, atol=1e-9)
         np.testing.assert_allclose(centers[7 + i], front, atol=1e-9)
         np.testing.assert_allclose(rot[7 + i][:, 0], [0, 0, 1], atol=1e-12)
+
+
+def test_a_body_at_the_beds_wall_stops_the_run():
+    # the 28 cm robot over a 3 cm pile: its boxes reach past the walls; the coupling refuses
+    # to place them (a swim through a wall would be reported as a swim), naming the wall
+    from sandfish.cli import _what_to_change
+    from sandfish.dem.coupled import Coupling, segment_geoms
+    from sandfish.swim import bare_body
+
+    model = bare_body(ROBOT)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    system = _pile()
+    c = Coupling(model, data, system, segment_geoms(model), np.array([0.015, 0.015, 0.03]),
+                 10, 7)
+    with pytest.raises(BedTooSmall, match=r"bed's x- wall at t = 0 s"):
+        c.place_bodies()
+    assert "--mode" in _what_to_change(BedTooSmall("x"))
 
 
 def test_dem_swim_is_a_sweep_kind_checked_up_front(monkeypatch, tmp_path):

@@ -82,6 +82,10 @@ def _what_to_change(err: Exception) -> str | None:
         return "the simulation went unstable: lower --dt (time step) or --depth"
     if isinstance(err, (NativeUnavailable, BuildError)):
         return "the native step cannot run here: use --stepper python"
+    from sandfish.dem.coupled import BedTooSmall
+
+    if isinstance(err, BedTooSmall):
+        return "pass a larger --mode or fewer --cycles"
     return None
 
 

@@ -76,8 +76,8 @@ from sandfish.measurement import SwimResult, measure
 from sandfish.scenario import Scenario, place_on_wave
 from sandfish.swim import PoseRecorder, bare_body, servo_targets
 
-__all__ = ["BedSize", "MODES", "RELAX_TIME", "KNUCKLE_INSET", "CouplingNumerics", "Coupling",
-           "BedPlan",
+__all__ = ["BedSize", "MODES", "RELAX_TIME", "KNUCKLE_INSET", "WALL_CLEARANCE", "BedTooSmall",
+           "CouplingNumerics", "Coupling", "BedPlan", "swim_reach",
            "plan_bed", "segment_geoms", "insert_body", "packing_near_bodies", "DemSwim",
            "swim_dem", "mode_table", "drag_segment"]
 
@@ -88,15 +88,27 @@ RELAX_TIME = 0.01  # s, bed re-settling around the body held still (the rod drag
 KNUCKLE_INSET = 0.1
 
 
+# Grain diameters (the largest) the body must keep from the bed's side walls and floor: nearer,
+# the grains between them are confined by the wall, not the bed.
+WALL_CLEARANCE = 1.0
+
+
+class BedTooSmall(RuntimeError):
+    """The body came within :data:`WALL_CLEARANCE` of a wall of its bed (or left it): the run
+    stops rather than report a swim through a wall."""
+
+
 @dataclasses.dataclass(frozen=True)
 class BedSize:
     """How big a bed a mode pours around a body (m).
 
-    Either clearances around the gait's t = 0 shape (``ahead`` of the snout: room to swim;
-    ``behind`` the tail; ``side`` beyond the lateral extent; ``floor`` below the body's bottom)
-    with the depth the tiny bed can afford (``cover`` of grains above the body's top, used when
-    no depth is given), or a fixed ``container`` (x, y, fill height) with the body centred in
-    it at the scenario's depth.
+    Either clearances around the gait's t = 0 shape (``ahead`` of the snout, beyond the
+    distance the body can swim in the run: :func:`plan_bed`; ``behind`` the tail; ``side``
+    beyond the lateral extent; ``floor`` below the body's bottom) with the depth the tiny bed
+    can afford (``cover`` of grains above the body's top, used when no depth is given), or a
+    fixed ``container`` (x, y, fill height) with the body a quarter of the spare length from
+    its x- wall at the scenario's depth (a run that swims too far for it stops:
+    :class:`BedTooSmall`).
     """
 
     ahead: float = 0.0
@@ -259,9 +271,31 @@ class Coupling:
         differ from those by the segments' acceleration over one exchange)."""
         mujoco.mj_forward(self.model, self.data)
         centers, rotations, vel, omg = self.segment_state()
+        self._check_inside(centers, rotations)
         self._centers = centers - self.offset
         self.system.set_bodies(centers, rotations, self.half, vel, omg, self.shape,
                                keep_forces=True)
+
+    def _check_inside(self, centers: np.ndarray, rotations: np.ndarray) -> None:
+        """Raise :class:`BedTooSmall` if a box's bounding box (DEM frame) comes within
+        :data:`WALL_CLEARANCE` grain diameters of the container's x, y walls or floor."""
+        box = self.system.box
+        margin = WALL_CLEARANCE * 2.0 * float(np.max(self.system.rad)) if self.system.n else 0.0
+        reach = np.einsum("kij,kj->ki", np.abs(rotations), self.half)
+        low = centers - reach
+        high = centers + reach
+        for axis, name in ((0, "x"), (1, "y"), (2, "z")):
+            under = low[:, axis] < box.lo[axis] + margin
+            over = high[:, axis] > box.hi[axis] - margin if axis < 2 else np.zeros(len(low), bool)
+            for side, hit in (("-", under), ("+", over)):
+                if hit.any():
+                    k = int(np.argmax(hit))
+                    part = (f"segment {k}" if k < len(self.geoms)
+                            else f"the knuckle of joint {k - len(self.geoms)}")
+                    raise BedTooSmall(
+                        f"{part} came within {margin * 1e3:.1f} mm of the bed's {name}{side} "
+                        f"wall at t = {self.data.time:.4g} s: the bed is too small for this "
+                        "run (use a larger mode or fewer cycles)")
 
     def segment_loads(self, dem_load: np.ndarray) -> np.ndarray:
         """Per segment (M x 6): the force (N) and the torque about the segment's geom centre
@@ -348,6 +382,16 @@ def _shape_extent(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, float]:
     return corners.min(axis=0), corners.max(axis=0), float(model.geom_size[geoms, 2].max())
 
 
+def swim_reach(scenario: Scenario) -> float:
+    """The farthest the body can swim forward in the run (m): every cycle (start-up and
+    measured) at most one wavelength, as eta = v_x / (f lambda) <= 1 (a body cannot outrun its
+    own wave), the wavelength taken as the t = 0 shape's length along x over xi (the body
+    holds xi wavelengths)."""
+    lo, hi, _ = _shape_extent(scenario)
+    wavelength = float(hi[0] - lo[0]) / scenario.xi
+    return (scenario.transient_cycles + scenario.cycles) * wavelength
+
+
 def plan_bed(scenario: Scenario, mode: str, depth: float | None = None) -> BedPlan:
     """The bed of ``mode`` for ``scenario`` (see :data:`MODES`); ``depth`` (m) overrides the
     mode's (tiny: cover + half height; user and paper: the scenario's, by default the model's
@@ -368,7 +412,7 @@ def plan_bed(scenario: Scenario, mode: str, depth: float | None = None) -> BedPl
         behind = 0.25 * (fx - float(hi[0] - lo[0]))
     else:
         behind = size.behind
-        fx = float(hi[0] - lo[0]) + size.ahead + size.behind
+        fx = float(hi[0] - lo[0]) + swim_reach(scenario) + size.ahead + size.behind
         fy = float(hi[1] - lo[1]) + 2 * size.side
         fill = depth + half_h + size.floor
     if not (half_h < depth < fill - half_h):

@@ -59,11 +59,18 @@ _DEM_ROD_MEDIA = {"glass-3mm-lp": Path("docs") / "dem" / "user-lp-medium.json",
                   "glass-3mm-cp": Path("docs") / "dem" / "user-cp-medium.json"}
 
 
+# Each cycle swum lengthens the bed by a wavelength (sandfish.dem.coupled.swim_reach): 1.5
+# cycles in user mode hold 132,000 grains around the sandfish, 153,000 around the robot.
+START_UP_CYCLES = 0.5
+MEASURED_CYCLES = 1.0
+
+
 @dataclasses.dataclass(frozen=True)
 class Point:
     """One DEM-swimming run of the table: a name (its folder) and its scenario's fields.
-    Every point swims 1 start-up and 2 measured cycles, 24 samples per cycle, in ``user`` mode
-    at the model's burial depth (:mod:`sandfish.dem.coupled`)."""
+    Every point swims half a start-up cycle and one measured cycle, 24 samples per cycle, in
+    ``user`` mode at the model's burial depth, in a bed long enough for the 1.5 cycles
+    (:func:`sandfish.dem.coupled.swim_reach`)."""
 
     name: str
     body: str
@@ -74,9 +81,9 @@ class Point:
     n_segments: int | None = None
 
     def scenario(self) -> Scenario:
-        return Scenario(self.body, self.medium, self.a_over_lambda, self.frequency, cycles=2.0,
-                        transient_cycles=1.0, shape=self.shape, n_segments=self.n_segments,
-                        samples_per_cycle=24)
+        return Scenario(self.body, self.medium, self.a_over_lambda, self.frequency,
+                        cycles=MEASURED_CYCLES, transient_cycles=START_UP_CYCLES,
+                        shape=self.shape, n_segments=self.n_segments, samples_per_cycle=24)
 
 
 # Ref: section 4.1 (sandfish: A/lambda 0.22, xi 1, LP and CP, 2 and 4 Hz in the paper's slope)
@@ -244,7 +251,8 @@ def markdown(report: dict | None) -> list[str]:
     out = ["## DEM swimming: the paper's numerical model", "",
            "The MuJoCo body swims inside the project's DEM bed (`sandfish dem swim`, "
            "`sandfish.dem.coupled`; `make reproduce-dem-swim` runs the points and writes "
-           f"`{SWIM_REPORT.as_posix()}`). 1 start-up and 2 measured cycles, `user` beds, the "
+           f"`{SWIM_REPORT.as_posix()}`). Half a start-up and one measured cycle, `user` beds "
+           "long enough for them, the "
            "body at the model's burial depth. The RFT columns swim the same scenario at the "
            "same depth through `simulate`: with table S3's law; with its sides' force halved, "
            "the head's kept (the paper's own correction, section 5 and figure 6a); with the "
