@@ -277,11 +277,16 @@ class Coupling:
                                keep_forces=True)
 
     def _check_inside(self, centers: np.ndarray, rotations: np.ndarray) -> None:
-        """Raise :class:`BedTooSmall` if a box's bounding box (DEM frame) comes within
+        """Raise :class:`BedTooSmall` if a body's bounding box (DEM frame) comes within
         :data:`WALL_CLEARANCE` grain diameters of the container's x, y walls or floor."""
         box = self.system.box
         margin = WALL_CLEARANCE * 2.0 * float(np.max(self.system.rad)) if self.system.n else 0.0
-        reach = np.einsum("kij,kj->ki", np.abs(rotations), self.half)
+        reach = np.einsum("kij,kj->ki", np.abs(rotations), self.half)  # a box's
+        cyl = self.shape == SHAPE_CYLINDER  # axis (column 0) of half length h, radius r
+        axis = rotations[cyl][:, :, 0]
+        h, r = self.half[cyl, 0], self.half[cyl, 1]
+        reach[cyl] = (np.abs(axis) * h[:, None]
+                      + r[:, None] * np.sqrt(np.clip(1.0 - axis * axis, 0.0, None)))
         low = centers - reach
         high = centers + reach
         for axis, name in ((0, "x"), (1, "y"), (2, "z")):
