@@ -123,11 +123,13 @@ class BedSize:
 # (the robot's 6 mm plastic: 188 x 62 x 24 PD, PD = 5.87 mm). "tiny" is for tests (a thin
 # cover of two grain diameters above and below the body: the depth is chosen to fit, not the
 # model's burial depth), "user" for a laptop (the model's burial depth), "paper" for a cluster.
+# The sides leave room for the body's sway (the gait's changing shape and its recoil: with
+# 12 mm the tiny robot reached its bed's side wall within 0.07 s).
 _PD_6MM = 5.87e-3
 MODES: dict[str, dict[str, BedSize]] = {
-    "tiny": {"sandfish": BedSize(ahead=0.02, behind=0.007, side=0.007, floor=0.007,
+    "tiny": {"sandfish": BedSize(ahead=0.02, behind=0.007, side=0.015, floor=0.007,
                                  cover=0.007),
-             "robot": BedSize(ahead=0.03, behind=0.012, side=0.012, floor=0.012, cover=0.012)},
+             "robot": BedSize(ahead=0.03, behind=0.012, side=0.03, floor=0.012, cover=0.012)},
     "user": {"sandfish": BedSize(ahead=0.06, behind=0.02, side=0.03, floor=0.03),
              "robot": BedSize(ahead=0.15, behind=0.05, side=0.08, floor=0.05)},
     "paper": {"sandfish": BedSize(container=(0.25, 0.24, 0.17)),
