@@ -1,7 +1,7 @@
 """A MuJoCo body swimming in the DEM bed (sandfish.dem.coupled), tiny mode.
 
-The body checks share one tiny robot bed (7 segments in 6 mm plastic, ~12,900 grains poured,
-27.6 x 13.6 x 6.1 cm), poured once for the module and copied into every run's folder. The drag
+The body checks share one tiny robot bed (7 segments in 6 mm plastic, ~23,300 grains poured,
+39.3 x 17.2 x 6.1 cm: room for the half cycle swum), poured once for the module and copied into every run's folder. The drag
 check pours the rod drag's own tiny bed (sandfish.dem.rod_drag.MODES["tiny"]). Slow (minutes
 on one core): make test-all. The first test needs no bed.
 """
@@ -132,10 +132,10 @@ def test_robot_swims_forward_momentum_every_exchange(robot_bed, tmp_path):
     run.run()
     res, extra = run.result()
     # momentum: what the body gets (xfrc_applied) is minus what its segments put on the grains
-    # at every exchange (largest residual over the run; measured 5.0e-14 N on ~1 N loads)
+    # at every exchange (largest residual over the run; measured 1.3e-14 N on ~1 N loads)
     assert extra["momentum_residual"] < 1e-11, extra["momentum_residual"]
     assert extra["exchanges"] == 715
-    # forward along +x (measured: 2.62 cm in half a cycle, eta 0.250; the RFT on the same
+    # forward along +x (measured: 4.44 cm in half a cycle, eta 0.434; the RFT on the same
     # Scenario, sandfish.swim.simulate: 0.589)
     assert res.com[-1, 0] - res.com[0, 0] > 0.01
     assert math.isfinite(res.eta) and 0.05 < res.eta < 1.0, res.eta
@@ -161,8 +161,8 @@ def test_body_at_rest_balances_and_does_not_drift(robot_bed, tmp_path):
     weight = run.model.body_subtreemass[1] * 9.81
     com = np.array(run.recorder.rec["com"])
     drift = np.linalg.norm(com[-1, :2] - com[0, :2])
-    # measured: |net| 0.0064 N against 1.21 N of |segment loads| (x, y summed) and a 6.18 N
-    # weight; CoM drift 0.18 mm (the servos' give) in 0.25 s
+    # measured: |net| 0.0015 N against 1.10 N of |segment loads| (x, y summed) and a 6.18 N
+    # weight; CoM drift 0.16 mm (the servos' give) in 0.25 s
     assert np.linalg.norm(net) < 0.05 * weight, (net, loads, weight)
     assert drift < 1e-3, drift
 
