@@ -1,9 +1,10 @@
 """A MuJoCo body swimming in the DEM bed (sandfish.dem.coupled), tiny mode.
 
 The body checks share one tiny robot bed (7 segments in 6 mm plastic, ~23,300 grains poured,
-39.3 x 17.2 x 6.1 cm: room for the half cycle swum), poured once for the module and copied into every run's folder. The drag
-check pours the rod drag's own tiny bed (sandfish.dem.rod_drag.MODES["tiny"]). Slow (minutes
-on one core): make test-all. The first test needs no bed.
+39.3 x 17.2 x 6.1 cm: room for the half cycle swum), poured once for the module and copied
+into every run's folder. The drag check pours the rod drag's own tiny bed
+(sandfish.dem.rod_drag.MODES["tiny"]). Slow (minutes on one core): make test-all. The first
+test needs no bed.
 """
 
 import copy

@@ -38,7 +38,10 @@ Insertion (as the rod drag, :mod:`sandfish.dem.rod_drag`): the bed is poured and
 t = 0 shape (:func:`sandfish.scenario.place_on_wave`) at the scenario's depth, the grains it
 overlaps are removed, the bed re-settles around the body held still for :data:`RELAX_TIME`,
 the packing fraction in a shell of two mean grain diameters around the body is measured, then
-the gait starts.
+the gait starts. A bed of clearances is longer ahead of the snout by the farthest the body can
+swim in the run (:func:`swim_reach`), and a body that comes within :data:`WALL_CLEARANCE` of
+a side wall or the floor stops the run (:class:`BedTooSmall`): the DEM's walls hold the
+grains, not the kinematic body, which would otherwise swim on through them.
 
 Frames: MuJoCo's world frame (body mid-plane at z = 0, swimming along +x) is the DEM's shifted
 by ``offset`` (DEM = MuJoCo + offset); SI units.
