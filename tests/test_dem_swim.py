@@ -340,10 +340,11 @@ def test_swim_summary_collects_complete_runs_only(tmp_path):
 
 
 def test_a_grain_resting_on_the_body_over_its_joints_is_one_contact():
-    # Grains resting on the straight tapered sandfish's top face (overlap 2e-5 m), one every
-    # 3.4 mm along the body: with the knuckles in place the body feels the same load as with
-    # its boxes alone. Knuckles whose flat ends were coplanar with the top face added one more
-    # contact per knuckle disc under the grain (up to 7 on this body: 8 mm radius, 2.4 mm apart).
+    # Grains resting on the straight tapered sandfish's top and side faces (overlap 2e-5 m),
+    # one every 3.4 mm along the body: with the knuckles in place the body feels the same load
+    # as with its boxes alone. Knuckles whose flat ends were coplanar with the top face added
+    # one more contact per knuckle disc under the grain (up to 7 on this body: 8 mm radius,
+    # 2.4 mm apart); knuckles as wide as the body touched a side grain near a joint.
     from sandfish.dem.coupled import Coupling, segment_geoms
     from sandfish.swim import bare_body
 
@@ -359,9 +360,15 @@ def test_a_grain_resting_on_the_body_over_its_joints_is_one_contact():
     # over the mid-body, where the height is uniform (the tapered ends are lower)
     mid = np.abs(xs - 0.5 * (x_lo + x_hi)) < 0.025
     xs = xs[mid]
-    rad = np.full(len(xs), 1.5e-3)
+    side = float(np.max(model.geom_size[geoms, 1]))  # half width
     offset = np.array([0.15, 0.05, 0.05])
-    pos = np.stack([xs, np.zeros_like(xs), np.full_like(xs, top + 1.5e-3 - 2e-5)], 1) + offset
+    # on the top face, and on the side face half a grain apart (alternating sides)
+    xs_side = xs[:-1] + 1.7e-3
+    rad = np.full(len(xs) + len(xs_side), 1.5e-3)
+    sign = np.where(np.arange(len(xs_side)) % 2 == 0, 1.0, -1.0)
+    pos = np.concatenate([
+        np.stack([xs, np.zeros_like(xs), np.full_like(xs, top + 1.5e-3 - 2e-5)], 1),
+        np.stack([xs_side, sign * (side + 1.5e-3 - 2e-5), np.zeros_like(xs_side)], 1)]) + offset
     loads = []
     for knuckles in (True, False):
         system = DemSystem("glass-3mm", pos, rad, Box((0, 0, 0), (0.3, 0.1, 0.1),
@@ -373,3 +380,7 @@ def test_a_grain_resting_on_the_body_over_its_joints_is_one_contact():
     with_knuckles, boxes_only = loads
     assert -boxes_only[:, 2].sum() > 0.5 * len(xs) * 1e-3  # every grain pushes down (N)
     np.testing.assert_allclose(with_knuckles[:, 2].sum(), boxes_only[:, 2].sum(), rtol=1e-12)
+    # and the side grains push sideways as hard with the knuckles as without
+    lateral = [np.abs(load[:, 1]).sum() for load in loads]
+    assert lateral[1] > 0.5 * len(xs_side) * 1e-3
+    np.testing.assert_allclose(lateral[0], lateral[1], rtol=1e-12)

@@ -3,8 +3,8 @@
 The segments of the body (the box geoms ``segment_i`` of :mod:`sandfish.models`) are rigid
 intruders of the DEM (:class:`sandfish.dem.intruders.BoxBodies`), and so is a vertical
 cylinder at each joint (the "knuckle": radius the narrower segment's half width, height its
-height less :data:`KNUCKLE_INSET` grain radii at each end, centred on the hinge axis, moving
-with the segment behind the joint). Without the
+height, both less :data:`KNUCKLE_INSET` grain radii, centred on the hinge axis, moving with
+the segment behind the joint). Without the
 knuckles the wedge that opens between two boxes on the outer side of a bent joint fills with
 grains that are then crushed as the joint straightens (measured on the tiny robot bed: 2.2 mm
 overlaps, +-83 N between segments 0 and 1 after 0.125 s); the robot's lycra skin and the
@@ -226,12 +226,13 @@ class Coupling:
         # bottom faces: coplanar, a grain resting on the body over a joint touched every
         # knuckle whose disc lies under it as well as the segment, each with the same overlap
         # (the tapered sandfish's knuckles, 8 mm in radius 2.4 mm apart: up to 7 of them and
-        # two segments, 9 times the one contact's force)
+        # two segments, 9 times the one contact's force); its radius as much inside their
+        # sides (flush, a grain on a side within sqrt(2 R overlap), ~0.4 mm, of a joint touched
+        # the knuckle too: a third of the tapered sandfish's side, 2.4 mm segments)
         inset = KNUCKLE_INSET * float(np.min(system.rad)) if system.n else 0.0
-        knuckle_half = np.stack([np.minimum(size[kn, 2], size[kn + 1, 2]) - inset,
-                                 np.minimum(size[kn, 1], size[kn + 1, 1]),
-                                 np.minimum(size[kn, 1], size[kn + 1, 1])], axis=1
-                                ).reshape(-1, 3)
+        radius = np.minimum(size[kn, 1], size[kn + 1, 1]) - inset
+        knuckle_half = np.stack([np.minimum(size[kn, 2], size[kn + 1, 2]) - inset, radius,
+                                 radius], axis=1).reshape(-1, 3)
         self.half = np.concatenate([size, knuckle_half])
         self.shape = np.array([SHAPE_BOX] * m + [SHAPE_CYLINDER] * len(self.joints), np.int64)
         self.owner = np.concatenate([np.arange(m), kn + 1]).astype(int)
