@@ -119,7 +119,7 @@ def test_the_papers_body_scaling_halves_the_sides_only():
     half = body_scaled(med)
     np.testing.assert_allclose(half.side_forces(0.7), 0.5 * np.array(med.side_forces(0.7)))
     np.testing.assert_allclose(half.cap_forces(0.7), med.cap_forces(0.7))
-    for bad in (0.0, 1.5, float("nan"), True):
+    for bad in (0.0, 10.5, float("nan"), True):
         with pytest.raises(ValueError, match="factor"):
             body_scaled(med, bad)
 

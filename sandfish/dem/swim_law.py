@@ -305,17 +305,18 @@ PAPER_BODY_SCALE = 0.5
 
 def body_scaled(medium: Medium, factor: float = PAPER_BODY_SCALE) -> Medium:
     """``medium`` with its side law (every element but the leading faces) times ``factor`` in
-    (0, 1]: the paper's own correction of the RFT (section 5, figure 6a) at 0.5."""
+    (0, 10]: the paper's own correction of the RFT (section 5, figure 6a) at 0.5; above 1 the
+    head weakens against the body."""
     if not (isinstance(factor, (int, float)) and not isinstance(factor, bool)
-            and 0.0 < factor <= 1.0):
-        raise ValueError(f"factor must be a number in (0, 1], got {factor!r}")
+            and 0.0 < factor <= 10.0):
+        raise ValueError(f"factor must be a number in (0, 10], got {factor!r}")
     side = medium.side
     return medium.with_fits(side=ForceFit(side.c_s * factor, side.c_f * factor,
                                           side.c_l * factor, side.gamma),
                             name=f"{medium.name}-body-x{factor:g}")
 
 
-def fit_body_scale(scenario: Scenario, eta: float, *, lo: float = 0.02, hi: float = 1.0,
+def fit_body_scale(scenario: Scenario, eta: float, *, lo: float = 0.02, hi: float = 10.0,
                    tol: float = 1e-3) -> float:
     """The side-law factor (:func:`body_scaled`) in [``lo``, ``hi``] at which the MuJoCo-RFT
     swims ``scenario`` with wave efficiency ``eta`` (a DEM swim's): bisection on
@@ -326,8 +327,8 @@ def fit_body_scale(scenario: Scenario, eta: float, *, lo: float = 0.02, hi: floa
 
     if not (math.isfinite(eta) and 0.0 < eta < 1.0):
         raise ValueError(f"eta must be a wave efficiency in (0, 1), got {eta!r}")
-    if not (0.0 < lo < hi <= 1.0):
-        raise ValueError(f"need 0 < lo < hi <= 1, got lo={lo!r}, hi={hi!r}")
+    if not (0.0 < lo < hi <= 10.0):
+        raise ValueError(f"need 0 < lo < hi <= 10, got lo={lo!r}, hi={hi!r}")
 
     def eta_at(factor: float) -> float:
         return float(simulate(scenario.replace(medium=body_scaled(scenario.medium,
