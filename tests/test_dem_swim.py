@@ -133,10 +133,10 @@ def test_robot_swims_forward_momentum_every_exchange(robot_bed, tmp_path):
     run.run()
     res, extra = run.result()
     # momentum: what the body gets (xfrc_applied) is minus what its segments put on the grains
-    # at every exchange (largest residual over the run; measured 1.3e-14 N on ~1 N loads)
+    # at every exchange (largest residual over the run; measured 1.2e-14 N on ~1 N loads)
     assert extra["momentum_residual"] < 1e-11, extra["momentum_residual"]
     assert extra["exchanges"] == 715
-    # forward along +x (measured: 4.44 cm in half a cycle, eta 0.434; the RFT on the same
+    # forward along +x (measured: 4.35 cm in half a cycle, eta 0.424; the RFT on the same
     # Scenario, sandfish.swim.simulate: 0.589)
     assert res.com[-1, 0] - res.com[0, 0] > 0.01
     assert math.isfinite(res.eta) and 0.05 < res.eta < 1.0, res.eta
@@ -162,8 +162,8 @@ def test_body_at_rest_balances_and_does_not_drift(robot_bed, tmp_path):
     weight = run.model.body_subtreemass[1] * 9.81
     com = np.array(run.recorder.rec["com"])
     drift = np.linalg.norm(com[-1, :2] - com[0, :2])
-    # measured: |net| 0.0015 N against 1.10 N of |segment loads| (x, y summed) and a 6.18 N
-    # weight; CoM drift 0.16 mm (the servos' give) in 0.25 s
+    # measured: |net| 0.0009 N against 1.11 N of |segment loads| (x, y summed) and a 6.18 N
+    # weight; CoM drift 0.12 mm (the servos' give) in 0.25 s
     assert np.linalg.norm(net) < 0.05 * weight, (net, loads, weight)
     assert drift < 1e-3, drift
 
