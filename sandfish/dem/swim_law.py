@@ -316,13 +316,14 @@ def body_scaled(medium: Medium, factor: float = PAPER_BODY_SCALE) -> Medium:
                             name=f"{medium.name}-body-x{factor:g}")
 
 
-def fit_body_scale(scenario: Scenario, eta: float, *, lo: float = 0.02, hi: float = 10.0,
+def fit_body_scale(scenario: Scenario, eta: float, *, lo: float = 0.02, hi: float = 3.0,
                    tol: float = 1e-3) -> float:
     """The side-law factor (:func:`body_scaled`) in [``lo``, ``hi``] at which the MuJoCo-RFT
     swims ``scenario`` with wave efficiency ``eta`` (a DEM swim's): bisection on
     :func:`sandfish.swim.simulate`, eta rising with the factor (a weaker body against the same
-    head drags less). ``tol``: on the factor. Raises ValueError if ``eta`` lies outside what
-    the factors in [lo, hi] give."""
+    head drags less) up to ``hi`` (measured to 3 on the sandfish at 4 Hz; at 10 its servos
+    stall against the stronger body and eta falls to 0.015). ``tol``: on the factor. Raises
+    ValueError if ``eta`` lies outside what the factors in [lo, hi] give."""
     from sandfish.swim import simulate
 
     if not (math.isfinite(eta) and 0.0 < eta < 1.0):

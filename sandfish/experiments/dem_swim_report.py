@@ -159,7 +159,7 @@ def _swim_eta(scenario: Scenario, medium) -> float:
 
 def _body_scale(scenario: Scenario, eta) -> float | None:
     """The side-law factor that swims ``scenario`` at the DEM's ``eta``, None where none in
-    [0.02, 10] does (:func:`sandfish.dem.swim_law.fit_body_scale`)."""
+    [0.02, 3] does (:func:`sandfish.dem.swim_law.fit_body_scale`)."""
     try:
         return fit_body_scale(scenario, float(eta))
     except ValueError:
