@@ -289,7 +289,7 @@ def markdown(report: dict | None) -> list[str]:
     out += ["", "### The force the swimming body meets, per segment: DEM against RFT in the "
             "same state", "", "The RFT is table S3's law (`GranularForce`) at each record's "
             "state, rebuilt from the run's poses; quarters of the body from the head.", "",
-            "| run | mean |F_DEM| / mean |F_RFT| by quarter | angle from -v, DEM (rad) "
+            "| run | DEM over RFT force (mean magnitudes) by quarter | angle from -v, DEM (rad) "
             "| angle from -v, RFT | swim law: F_perp, F_par over table S3's | cap factor |",
             "|---|---|---|---|---|---|"]
 
