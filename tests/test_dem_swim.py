@@ -94,7 +94,7 @@ def test_mode_table_grains():
     assert rows[("paper", "sandfish")]["footprint_m"] == (0.25, 0.24)  # section 3
     assert rows[("paper", "sandfish")]["fill_height_m"] == 0.17
     # tiny beds stay small enough for tests, paper beds hold a few 1e5 grains
-    assert plan_bed(ROBOT, "tiny").grains < 20_000
+    assert plan_bed(ROBOT, "tiny").grains < 25_000  # 23,311: wide for the sway, long for the swim
     assert rows[("paper", "sandfish")]["grains"] > 300_000
     # a clearance bed is longer by the farthest the body can swim: a wavelength per cycle
     lo, hi = np.array(plan_bed(ROBOT, "tiny").shape_lo), np.array(plan_bed(ROBOT, "tiny").shape_hi)
