@@ -292,14 +292,15 @@ def test_dem_swim_is_a_sweep_kind_checked_up_front(monkeypatch, tmp_path):
 
 @pytest.mark.slow
 def test_a_dem_swim_point_runs_through_a_sweep_and_is_reused(monkeypatch, tmp_path):
-    # Half a cycle of the robot in its tiny bed (2 Hz: 0.25 s), one point through the serial
-    # executor: its row carries the DEM eta beside simulate's RFT eta at the same depth; a
-    # rerun reuses it.
+    # Half a cycle of the robot in its tiny bed (1 Hz: 0.5 s, the swim of the tests above; at
+    # 2 Hz its recoil takes it within a grain of the tiny bed's side wall, BedTooSmall), one
+    # point through the serial executor: its row carries the DEM eta beside simulate's RFT eta
+    # at the same depth; a rerun reuses it.
     from sandfish.experiments import SerialExecutor, config_from_dict, run_sweep
 
     monkeypatch.setenv("SANDFISH_DEM_SWIM_DIR", str(tmp_path / "checkpoints"))
     spec = {"name": "dem-one", "seed": 0,
-            "base": {"kind": "dem_swim", "body": "robot", "frequency": 2.0, "cycles": 0.5,
+            "base": {"kind": "dem_swim", "body": "robot", "frequency": 1.0, "cycles": 0.5,
                      "transient_cycles": 0.0, "samples_per_cycle": 16, "mode": "tiny"},
             "grid": {"a_over_lambda": [0.2]}}
     first = run_sweep(config_from_dict(spec), tmp_path / "store", executor=SerialExecutor(),
