@@ -399,6 +399,11 @@ def swim_reach(scenario: Scenario) -> float:
     own wave), the wavelength taken as the t = 0 shape's length along x over xi (the body
     holds xi wavelengths)."""
     lo, hi, _ = _shape_extent(scenario)
+    return _reach(scenario, lo, hi)
+
+
+def _reach(scenario: Scenario, lo, hi) -> float:
+    """:func:`swim_reach` from the t = 0 shape's bounds ``lo``, ``hi`` (m)."""
     wavelength = float(hi[0] - lo[0]) / scenario.xi
     return (scenario.transient_cycles + scenario.cycles) * wavelength
 
@@ -423,7 +428,7 @@ def plan_bed(scenario: Scenario, mode: str, depth: float | None = None) -> BedPl
         behind = 0.25 * (fx - float(hi[0] - lo[0]))
     else:
         behind = size.behind
-        fx = float(hi[0] - lo[0]) + swim_reach(scenario) + size.ahead + size.behind
+        fx = float(hi[0] - lo[0]) + _reach(scenario, lo, hi) + size.ahead + size.behind
         fy = float(hi[1] - lo[1]) + 2 * size.side
         fill = depth + half_h + size.floor
     if not (half_h < depth < fill - half_h):
