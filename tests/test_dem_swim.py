@@ -89,6 +89,39 @@ def test_kernel_momentum_balance_and_reaction():
     assert np.all(np.isfinite(system.pos))
 
 
+def test_every_grain_touching_a_long_body_gets_its_contact():
+    # The contact search tries each grain against the boxes of its cell of an x-y grid over
+    # the body: every grain touching some box (found by testing all boxes, bodies_overlap_mask)
+    # must feel the body, and no other grain, on a curved chain of 40 thin boxes and cylinders
+    # spanning 24 grid cells along x.
+    rng = np.random.default_rng(11)
+    m = 40
+    x = np.linspace(0.02, 0.26, m)
+    y = 0.05 + 0.02 * np.sin(2 * np.pi * x / 0.12)
+    yaw = np.arctan(0.02 * 2 * np.pi / 0.12 * np.cos(2 * np.pi * x / 0.12))
+    rot = np.zeros((m, 3, 3))
+    rot[:, 0, 0], rot[:, 0, 1] = np.cos(yaw), -np.sin(yaw)
+    rot[:, 1, 0], rot[:, 1, 1] = np.sin(yaw), np.cos(yaw)
+    rot[:, 2, 2] = 1.0
+    shape = np.where(np.arange(m) % 5 == 4, SHAPE_CYLINDER, SHAPE_BOX)
+    half = np.where(shape[:, None] == SHAPE_BOX, [0.003, 0.008, 0.004], [0.003, 0.004, 0.004])
+    pos = np.column_stack([rng.uniform(0.005, 0.275, 4000), rng.uniform(0.015, 0.085, 4000),
+                           rng.uniform(0.004, 0.016, 4000)])
+    rad = rng.uniform(1.4e-3, 1.6e-3, len(pos))
+    system = DemSystem("glass-3mm", pos, rad, Box((0, 0, 0), (0.28, 0.1, 0.02),
+                                                  walls=(True,) * 6))
+    bare = copy.deepcopy(system)
+    system.set_bodies(center=np.column_stack([x, y, np.full(m, 0.01)]), rotation=rot,
+                      half_extents=half, velocity=np.zeros((m, 3)), omega=np.zeros((m, 3)),
+                      shape=shape)
+    system.step(0)
+    bare.step(0)
+    felt = np.any(system.frc != bare.frc, axis=1)
+    touching = bodies_overlap_mask(system.pos, system.rad, system.bodies)
+    assert touching.sum() > 200, touching.sum()
+    np.testing.assert_array_equal(felt, touching)
+
+
 def test_mode_table_grains():
     rows = {(r["mode"], r["body"]): r for r in mode_table()}
     assert rows[("paper", "sandfish")]["footprint_m"] == (0.25, 0.24)  # section 3

@@ -334,32 +334,71 @@ def _clear_slots(slot_body, shear_body, i):
 CONTACTS_PER_GRAIN = 8
 
 
+# The body's boxes are binned on a grid in x-y over their reach (each box in every cell its
+# bounding sphere, widened by the largest grain radius, overlaps), cells of this size (m):
+# a grain then tests only the boxes of its cell. Of the order of the sandfish's segment
+# widths and a 3 mm grain; a cell's boxes are few on both bodies.
+BOX_GRID_CELL = 0.01
+
+
+@nb.njit(cache=True)
+def _box_grid(centers, bound, lo, hi, reach):
+    """Boxes per x-y cell over [lo, hi] (m): (cell count along x and y, cell start, the box
+    indices of each cell in increasing order). ``reach``: the largest grain radius (m)."""
+    m = centers.shape[0]
+    nx = max(1, int(math.ceil((hi[0] - lo[0]) / BOX_GRID_CELL)))
+    ny = max(1, int(math.ceil((hi[1] - lo[1]) / BOX_GRID_CELL)))
+    start = np.zeros(nx * ny + 1, np.int64)
+    for pass_ in range(2):
+        if pass_ == 1:
+            for c in range(nx * ny):
+                start[c + 1] += start[c]
+            boxes = np.empty(start[nx * ny], np.int64)
+            fill = start[:-1].copy()
+        for b in range(m):
+            r = bound[b] + reach
+            x0 = max(0, int((centers[b, 0] - r - lo[0]) / BOX_GRID_CELL))
+            x1 = min(nx - 1, int((centers[b, 0] + r - lo[0]) / BOX_GRID_CELL))
+            y0 = max(0, int((centers[b, 1] - r - lo[1]) / BOX_GRID_CELL))
+            y1 = min(ny - 1, int((centers[b, 1] + r - lo[1]) / BOX_GRID_CELL))
+            for y in range(y0, y1 + 1):
+                for x in range(x0, x1 + 1):
+                    c = y * nx + x
+                    if pass_ == 0:
+                        start[c + 1] += 1
+                    else:
+                        boxes[fill[c]] = b
+                        fill[c] += 1
+    return nx, ny, start, boxes
+
+
 @nb.njit(cache=True, parallel=True)
 def _bodies_contacts(grains, bodies, centers, rotations, slot_body, shear_body, law, history,
-                     dt, lo, hi, hit_body, hit_load, hit_count):
-    """Per grain (in parallel, each grain's own rows only): its contacts with the boxes in box
-    order; the grain's force and torque added, its history slots updated, and each contact's
-    box index and load (force on the box, torque about its centre: 6) recorded in
-    ``hit_body[i, c]``, ``hit_load[i, c]`` for the ordered reduction. ``hit_count[i]``: the
-    contacts, or -1 if more than fit (the caller raises)."""
-    m = centers.shape[0]
-    n = grains.pos.shape[0]
+                     dt, candidates, lo, grid, hit_body, hit_load, hit_count):
+    """Per candidate grain ``candidates[c]`` (in parallel, each grain's own rows only): its
+    contacts with the boxes of its grid cell (``grid``: :func:`_box_grid` over the boxes'
+    reach from ``lo``) in box order; the grain's force and torque added, its history slots
+    updated, and each contact's box index and load (force on the box, torque about its
+    centre: 6) recorded in ``hit_body[c, k]``, ``hit_load[c, k]`` for the ordered reduction.
+    ``hit_count[c]``: the contacts, or -1 if more than fit (the caller raises)."""
     pos, vel, omg, rad = grains.pos, grains.vel, grains.omg, grains.rad
     frc, trq = grains.frc, grains.trq
     half, bound = bodies.half_extents, bodies.bounding_radius
     v_b, w_b = bodies.velocity, bodies.omega
     n_slots = slot_body.shape[1]
     capacity = hit_body.shape[1]
-    for i in nb.prange(n):
-        hit_count[i] = 0
+    cells_x, cells_y, cell_start, cell_boxes = grid
+    for c in nb.prange(candidates.shape[0]):
+        i = candidates[c]
+        hit_count[c] = 0
         ri = rad[i]
-        if (pos[i, 0] + ri < lo[0] or pos[i, 0] - ri > hi[0] or pos[i, 1] + ri < lo[1]
-                or pos[i, 1] - ri > hi[1] or pos[i, 2] + ri < lo[2] or pos[i, 2] - ri > hi[2]):
-            _clear_slots(slot_body, shear_body, i)
-            continue
+        gx = min(cells_x - 1, max(0, int((pos[i, 0] - lo[0]) / BOX_GRID_CELL)))
+        gy = min(cells_y - 1, max(0, int((pos[i, 1] - lo[1]) / BOX_GRID_CELL)))
+        cell = gy * cells_x + gx
         seen = 0
         count = 0
-        for b in range(m):
+        for e in range(cell_start[cell], cell_start[cell + 1]):
+            b = cell_boxes[e]
             dx = pos[i, 0] - centers[b, 0]
             dy = pos[i, 1] - centers[b, 1]
             dz = pos[i, 2] - centers[b, 2]
@@ -421,15 +460,15 @@ def _bodies_contacts(grains, bodies, centers, rotations, slot_body, shear_body, 
             if count >= capacity:
                 count = -1
                 break
-            hit_body[i, count] = b
-            hit_load[i, count, 0] = fx
-            hit_load[i, count, 1] = fy
-            hit_load[i, count, 2] = fz
-            hit_load[i, count, 3] = ry * fz - rz * fy
-            hit_load[i, count, 4] = rz * fx - rx * fz
-            hit_load[i, count, 5] = rx * fy - ry * fx
+            hit_body[c, count] = b
+            hit_load[c, count, 0] = fx
+            hit_load[c, count, 1] = fy
+            hit_load[c, count, 2] = fz
+            hit_load[c, count, 3] = ry * fz - rz * fy
+            hit_load[c, count, 4] = rz * fx - rx * fz
+            hit_load[c, count, 5] = rx * fy - ry * fx
             count += 1
-        hit_count[i] = count
+        hit_count[c] = count
         if count < 0:
             continue
         for k in range(n_slots):
@@ -454,9 +493,11 @@ def bodies_forces(grains, bodies, centers, rotations, slot_body, shear_body, law
     about the box centre (N m, ``load[b, 3:]``) the grains exert on box ``b``; the grains get
     exactly minus that force (their torque from the tangential part, as on the rod), summed
     into ``reaction`` (3,) as well, so that ``load[:, :3].sum(0) + reaction`` is the momentum
-    balance to round-off. The grains' contacts are found in parallel (each grain writes only
-    its own rows) and summed into ``load`` and ``reaction`` serially in grain then box order:
-    deterministic, the same bits on any number of threads (and as the serial loop it replaced).
+    balance to round-off. Only the grains within the boxes' common bounding box are tried,
+    each against the boxes of its cell of an x-y grid (:data:`BOX_GRID_CELL`), in box order;
+    their contacts are found in parallel (each grain writes only its own rows) and summed into
+    ``load`` and ``reaction`` serially in grain then box order: deterministic, the same bits
+    on any number of threads, and as testing every grain against every box.
     Raises ValueError if a grain touches more than :data:`CONTACTS_PER_GRAIN` boxes.
     """
     m = centers.shape[0]
@@ -473,31 +514,46 @@ def bodies_forces(grains, bodies, centers, rotations, slot_body, shear_body, law
         for b in range(m):
             lo[a] = min(lo[a], centers[b, a] - bound[b])
             hi[a] = max(hi[a], centers[b, a] + bound[b])
-    capacity = CONTACTS_PER_GRAIN
-    hit_body = np.empty((n, capacity), np.int64)
-    hit_load = np.empty((n, capacity, 6))
-    hit_count = np.empty(n, np.int64)
-    _bodies_contacts(grains, bodies, centers, rotations, slot_body, shear_body, law, history,
-                     dt, lo, hi, hit_body, hit_load, hit_count)
+    # the grains that reach into it, in grain order (the others lose their body history)
+    pos, rad = grains.pos, grains.rad
+    reach = 0.0
+    inside = np.zeros(n, np.bool_)
     for i in range(n):
-        c = hit_count[i]
-        if c < 0:
+        ri = rad[i]
+        reach = max(reach, ri)
+        if (pos[i, 0] + ri < lo[0] or pos[i, 0] - ri > hi[0] or pos[i, 1] + ri < lo[1]
+                or pos[i, 1] - ri > hi[1] or pos[i, 2] + ri < lo[2] or pos[i, 2] - ri > hi[2]):
+            _clear_slots(slot_body, shear_body, i)
+        else:
+            inside[i] = True
+    candidates = np.nonzero(inside)[0]
+    grid = _box_grid(centers, bound, lo, hi, reach)
+    count = candidates.shape[0]
+    capacity = CONTACTS_PER_GRAIN
+    hit_body = np.empty((count, capacity), np.int64)
+    hit_load = np.empty((count, capacity, 6))
+    hit_count = np.empty(count, np.int64)
+    _bodies_contacts(grains, bodies, centers, rotations, slot_body, shear_body, law, history,
+                     dt, candidates, lo, grid, hit_body, hit_load, hit_count)
+    for c in range(count):
+        hits = hit_count[c]
+        if hits < 0:
             raise ValueError("a grain touches more boxes of the body than "
                              "CONTACTS_PER_GRAIN allows")
-        for k in range(c):
-            b = hit_body[i, k]
-            fx = hit_load[i, k, 0]
-            fy = hit_load[i, k, 1]
-            fz = hit_load[i, k, 2]
+        for k in range(hits):
+            b = hit_body[c, k]
+            fx = hit_load[c, k, 0]
+            fy = hit_load[c, k, 1]
+            fz = hit_load[c, k, 2]
             reaction[0] += fx
             reaction[1] += fy
             reaction[2] += fz
             load[b, 0] -= fx
             load[b, 1] -= fy
             load[b, 2] -= fz
-            load[b, 3] -= hit_load[i, k, 3]
-            load[b, 4] -= hit_load[i, k, 4]
-            load[b, 5] -= hit_load[i, k, 5]
+            load[b, 3] -= hit_load[c, k, 3]
+            load[b, 4] -= hit_load[c, k, 4]
+            load[b, 5] -= hit_load[c, k, 5]
 
 
 @nb.njit(cache=True)
