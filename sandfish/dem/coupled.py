@@ -731,17 +731,21 @@ class DemSwim:
         return res, extra
 
 
-    def report(self) -> dict:
-        """The run as ``sandfish dem swim --json`` prints it: the measured metrics
-        (:meth:`result`), the DEM's numbers, ``rft_eta`` and ``rft_v_x`` (the same scenario at
-        the same depth through :func:`sandfish.swim.simulate`), ``complete``, ``samples`` and
-        the scenario's body, shape, medium, A/lambda, frequency and N. Non-finite numbers are
-        None (strict JSON)."""
+    def rft_twin(self) -> SwimResult:
+        """The same body and gait at the same depth through today's MuJoCo-RFT swimmer
+        (:func:`sandfish.swim.simulate` of :attr:`scenario`): the run's side-by-side."""
         from sandfish.swim import simulate
 
+        return simulate(self.scenario)
+
+    def report(self) -> dict:
+        """The run as ``sandfish dem swim --json`` prints it: the measured metrics
+        (:meth:`result`), the DEM's numbers, ``rft_eta`` and ``rft_v_x`` (:meth:`rft_twin`),
+        ``complete``, ``samples`` and the scenario's body, shape, medium, A/lambda, frequency
+        and N. Non-finite numbers are None (strict JSON)."""
         res, extra = self.result()
         sc = self.scenario
-        rft = simulate(sc)
+        rft = self.rft_twin()
         out = {**res.metrics(), **extra, "rft_eta": rft.eta, "rft_v_x": rft.v_x,
                "complete": self.sample >= self.n_samples, "samples": self.sample,
                "body": sc.body, "shape": sc.shape, "medium": sc.medium_name,

@@ -172,14 +172,13 @@ def dem_swim_checkpoints() -> Path:
 
 def _run_dem_swim(p: dict, seed: int) -> dict:
     coupled = importlib.import_module("sandfish.dem.coupled")
-    swim = importlib.import_module("sandfish.swim")
     scenario = _scenario(p, seed)
     point = hashlib.sha256(repr((sorted(p.items()), seed, code_fingerprint("dem_swim")))
                            .encode()).hexdigest()[:16]
     run = coupled.DemSwim(scenario, p["mode"], out=dem_swim_checkpoints() / point)
     run.run()
     res, extra = run.result()
-    rft = swim.simulate(run.scenario)  # the same body and gait at the same depth, RFT forces
+    rft = run.rft_twin()
     return {**_swim_metrics(res, run.scenario), **{k: extra[k] for k in _DEM_EXTRA},
             "rft_eta": rft.eta, "rft_v_x": rft.v_x}
 
