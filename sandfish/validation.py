@@ -25,10 +25,14 @@ def check_in_range(name: str, value, lo: float = -math.inf, hi: float = math.inf
                    lo_open: bool = False, hi_open: bool = False, unit: str = "") -> np.ndarray:
     """Return ``value`` as a float array after checking every element lies in the interval.
 
-    Raises ValueError such as ``a_over_lambda must lie in (0, 1), got 1.2``.
+    Raises ValueError such as ``a_over_lambda must lie in (0, 1), got 1.2``; a boolean (which
+    numpy would read as 0 or 1) is not a number here.
     """
     try:
-        arr = np.asarray(value, dtype=float)
+        raw = np.asarray(value)
+        if raw.dtype == np.bool_:
+            raise TypeError
+        arr = raw.astype(float)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a real number, got {value!r}") from None
     suffix = f" {unit}" if unit else ""

@@ -132,6 +132,7 @@ def test_same_seed_same_numbers_bit_for_bit(tapered_lp):
     (dict(v_eps=1e-9), "v_eps"),
     (dict(stepper="gpu"), "stepper"),
     (dict(xi=0.05), "xi"),
+    (dict(frequency=True), "frequency must be a number in .* got True"),  # numpy reads it as 1
     # plain mj_step treats the force explicitly: eta 18 % off at 2e-4 s (plugins/granular/README)
     (dict(stepper="mj_step", dt=2e-4), r"dt must lie in \[1e-07, 0.0001\] s with stepper mj_step"),
 ])
