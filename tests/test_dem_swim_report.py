@@ -9,9 +9,11 @@ import pytest
 from test_dem_swim_law import records_of_states
 
 from sandfish.dem.fit import load_medium
+from sandfish.dem.swim_law import body_scaled
 from sandfish.experiments import dem_swim_report as report_module
 from sandfish.experiments.dem_swim_report import (
     POINTS,
+    SIDES_FACTOR_MEDIUM,
     SWIM_LAW_MEDIUM,
     markdown,
     measure,
@@ -43,14 +45,22 @@ def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
     by_name = {p.name: p for p in POINTS}
     sc2 = _fake_run(tmp_path / "a", by_name["sandfish-tapered-lp-2hz"], 0.05, 0.55 * 2.0, 0)
     _fake_run(tmp_path / "b", by_name["sandfish-tapered-lp-4hz"], 0.05, 0.55 * 4.0, 1)
+    _fake_run(tmp_path / "c", by_name["sandfish-tapered-cp-4hz"], 0.05, 0.55 * 4.0, 2)
     report = measure(tmp_path, root=tmp_path)
     runs = {e["name"]: e for e in report["runs"]}
-    assert set(runs) == {"sandfish-tapered-lp-2hz", "sandfish-tapered-lp-4hz"}
+    assert set(runs) == {"sandfish-tapered-lp-2hz", "sandfish-tapered-lp-4hz",
+                         "sandfish-tapered-cp-4hz"}
     reference = simulate(sc2).eta  # table S3's law, the law that wrote the records
     entry = runs["sandfish-tapered-lp-2hz"]
     assert entry["rft_swim_law_eta"] == pytest.approx(reference, rel=1e-4)
-    (held,) = entry["held_out"]
+    held, other_medium = entry["held_out"]
     assert held["fitted_on"] == "sandfish-tapered-lp-4hz"
+    # a CP law is not a law of the LP bed; the CP run's sides' factor is applied to the LP one
+    assert other_medium["fitted_on"] == "sandfish-tapered-cp-4hz"
+    assert other_medium["swim_law_eta"] is None
+    scale_cp = runs["sandfish-tapered-cp-4hz"]["body_scale"]
+    assert other_medium["body_scale_eta"] == pytest.approx(
+        simulate(sc2.replace(medium=body_scaled(sc2.medium, scale_cp))).eta)
     assert held["swim_law_eta"] == pytest.approx(reference, rel=1e-4)
     assert held["swim_law_error"] == pytest.approx(held["swim_law_eta"] / 0.5 - 1.0)
     # the sides' factor that swims the scenario at the (fake) DEM eta 0.5 of the other run
@@ -70,6 +80,9 @@ def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
     saved = load_medium(tmp_path / "a" / SWIM_LAW_MEDIUM)
     np.testing.assert_allclose(saved.side.as_tuple(), sc2.medium.side.as_tuple(), rtol=1e-5,
                                atol=1e-6)
+    # and the sides' factor's medium, which swims at the run's DEM eta
+    scaled = load_medium(tmp_path / "a" / SIDES_FACTOR_MEDIUM)
+    assert simulate(sc2.replace(medium=scaled)).eta == pytest.approx(0.5, abs=2e-3)
 
 
 def test_paper_targets_of_the_table():

@@ -17,8 +17,12 @@ same depth (:func:`sandfish.swim.simulate`), which split the RFT's overshoot int
 3. ``rft_swim_law_eta``: the law refitted to this run's own segment forces
    (:func:`sandfish.dem.swim_law.fit_swim_law`): what a local law can do at best, the grains
    as the swimming body found them;
-4. ``held_out``: the law fitted to another run in the same medium applied to this one: the
-   correction proposed, judged on points it was not fitted to.
+4. ``body_scale``: the one factor on table S3's sides' law (head kept) that swims the scenario
+   at the DEM's eta (:func:`sandfish.dem.swim_law.fit_body_scale`), saved as the run's
+   ``sides-factor-medium.json`` (``sandfish swim --medium-file``: the correction at RFT cost);
+5. ``held_out``: the corrections fitted to other runs applied to this one, judged on points
+   they were not fitted to: the refitted law from runs in the same medium, the sides' factor
+   from those and from the same body in another medium.
 
 and, per segment, the DEM force against the RFT's in the same state (magnitude ratio, the
 angles of both from -v: :class:`sandfish.dem.swim_law.SwimLaw`). Where the
@@ -46,7 +50,8 @@ from sandfish.media import medium_from_dict
 from sandfish.scenario import Scenario
 from sandfish.targets import Target, target
 
-__all__ = ["POINTS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_SUMMARY", "SWIM_LAW_MEDIUM", "Point",
+__all__ = ["POINTS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_SUMMARY", "SWIM_LAW_MEDIUM",
+           "SIDES_FACTOR_MEDIUM", "Point",
            "paper_target", "run_point", "measure", "markdown", "load_report", "main"]
 
 #: Relative to the repository root.
@@ -55,6 +60,8 @@ SWIM_REPORT = Path("docs") / "dem" / "swim-report.json"
 SWIM_SUMMARY = Path("docs") / "dem" / "swim-summary.json"
 #: Each run folder's refitted medium (:func:`sandfish.dem.fit.save_medium` JSON).
 SWIM_LAW_MEDIUM = "swim-law-medium.json"
+#: Each run folder's table-S3 medium with the sides' factor fitted to its DEM eta (the same).
+SIDES_FACTOR_MEDIUM = "sides-factor-medium.json"
 _DEM_ROD_MEDIA = {"glass-3mm-lp": Path("docs") / "dem" / "user-lp-medium.json",
                   "glass-3mm-cp": Path("docs") / "dem" / "user-cp-medium.json"}
 
@@ -184,6 +191,11 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> dict:
         if dem_rod is not None and (Path(root) / dem_rod).is_file():
             med = medium_from_dict(json.loads((Path(root) / dem_rod).read_text()))
             dem_rod_eta = _swim_eta(sc, med)
+        scale = _body_scale(sc, result["eta"])
+        if scale is not None:
+            save_medium(folder / SIDES_FACTOR_MEDIUM, body_scaled(sc.medium, scale),
+                        fitted_to=f"the DEM swim {point.name}: table S3's sides x {scale:.4f} "
+                                  "(sandfish.dem.swim_law.fit_body_scale)")
         entries.append({
             "name": point.name, "body": sc.body, "shape": sc.shape, "medium": sc.medium_name,
             "n_segments": sc.n_segments, "a_over_lambda": sc.a_over_lambda,
@@ -191,7 +203,7 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> dict:
             "v_x": result["v_x"], "lambda": result["lambda"], "rft_eta": result["rft_eta"],
             "rft_dem_rod_eta": dem_rod_eta, "rft_swim_law_eta": _swim_eta(sc, law.medium),
             "rft_body_half_eta": _swim_eta(sc, body_scaled(sc.medium)),
-            "body_scale": _body_scale(sc, result["eta"]),
+            "body_scale": scale,
             "swim_law": law.as_dict(), "grains": result["grains"],
             "footprint_m": result["footprint_m"], "fill_height_m": result["fill_height_m"],
             "packing_near_body": result["packing_near_body"],
@@ -205,19 +217,31 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> dict:
     scales = {e["name"]: e["body_scale"] for e in entries}
     for entry, (point, result, _, _) in zip(entries, runs, strict=True):
         sc = point.scenario().replace(depth=result["depth"])
-        for other, law in laws.items():
-            if other != point.name and law.medium.grains == sc.medium.grains and (
-                    law.medium.volume_fraction == sc.medium.volume_fraction):
+        for other_point, _, _, _ in runs:
+            if other_point.name == point.name:
+                continue
+            law = laws[other_point.name]
+            same_medium = (law.medium.grains == sc.medium.grains
+                           and law.medium.volume_fraction == sc.medium.volume_fraction)
+            # the refitted law is a medium: it transfers within its medium only; the sides'
+            # factor is relative to the medium's table-S3 law: it also transfers to the same
+            # body and head in another medium
+            same_body = (other_point.body == point.body and other_point.shape == point.shape
+                         and other_point.n_segments == point.n_segments)
+            if not (same_medium or same_body):
+                continue
+            held = {"fitted_on": other_point.name, "swim_law_eta": None,
+                    "swim_law_error": None, "body_scale": scales[other_point.name],
+                    "body_scale_eta": None, "body_scale_error": None}
+            if same_medium:
                 eta = _swim_eta(sc, law.medium)
-                held = {"fitted_on": other, "swim_law_eta": eta,
-                        "swim_law_error": eta / entry["eta"] - 1.0,
-                        "body_scale": scales[other], "body_scale_eta": None,
-                        "body_scale_error": None}
-                if scales[other] is not None:
-                    eta = _swim_eta(sc, body_scaled(sc.medium, scales[other]))
-                    held["body_scale_eta"] = eta
-                    held["body_scale_error"] = eta / entry["eta"] - 1.0
-                entry["held_out"].append(held)
+                held["swim_law_eta"] = eta
+                held["swim_law_error"] = eta / entry["eta"] - 1.0
+            if scales[other_point.name] is not None:
+                eta = _swim_eta(sc, body_scaled(sc.medium, scales[other_point.name]))
+                held["body_scale_eta"] = eta
+                held["body_scale_error"] = eta / entry["eta"] - 1.0
+            entry["held_out"].append(held)
     slopes = []
     for shape in ("tapered", "uniform"):
         for medium in ("glass-3mm-lp", "glass-3mm-cp"):
@@ -271,16 +295,19 @@ def markdown(report: dict | None) -> list[str]:
                    f"{_f(e['rft_swim_law_eta'])} | {_f(e['body_scale'])} |")
     held = [(e, h) for e in report["runs"] for h in e["held_out"]]
     if held:
-        out += ["", "Held out: each correction fitted on one run, applied to another in the "
-                "same medium (RFT eta, its error against that run's DEM eta).", "",
+        out += ["", "Held out: each correction fitted on one run, applied to another (RFT eta, "
+                "its error against that run's DEM eta): the refitted law to the runs in its "
+                "medium; the sides' factor (relative to the medium's table S3 law) to those and "
+                "to the same body in another medium.", "",
                 "| run | fitted on | own swim law of that run | sides factor of that run |",
                 "|---|---|---|---|"]
         for e, h in held:
             by_scale = ("-" if h["body_scale_eta"] is None else
                         f"{h['body_scale_eta']:.3f} ({100 * h['body_scale_error']:+.0f} %, "
                         f"factor {h['body_scale']:.3f})")
-            out.append(f"| {e['name']} | {h['fitted_on']} | {h['swim_law_eta']:.3f} "
-                       f"({100 * h['swim_law_error']:+.0f} %) | {by_scale} |")
+            by_law = ("- (another medium)" if h["swim_law_eta"] is None else
+                      f"{h['swim_law_eta']:.3f} ({100 * h['swim_law_error']:+.0f} %)")
+            out.append(f"| {e['name']} | {h['fitted_on']} | {by_law} | {by_scale} |")
     out.append("")
     for s in report["eta_slope"]:
         out.append(f"Slope of v_x / lambda against f ({s['shape']}, {s['medium']}, "
