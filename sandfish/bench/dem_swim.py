@@ -94,12 +94,20 @@ def coupling_cost(exchanges: int = 40, repeats: int = 3) -> dict:
                             ("bare_one_call", bare_one_call)):
             best[name] = min(best.get(name, np.inf), block())
     n = start_dem.n
-    return {**best, "grains": n, "dem_steps": steps,
+    bodies = start_dem.bodies
+    reach = bodies.bounding_radius[:, None]
+    lo = (bodies.center - reach).min(axis=0)
+    hi = (bodies.center + reach).max(axis=0)
+    rad = start_dem.rad[:, None]
+    candidates = int(np.all((start_dem.pos + rad >= lo) & (start_dem.pos - rad <= hi),
+                            axis=1).sum())
+    return {**best, "grains": n, "dem_steps": steps, "candidates": candidates,
             "exchanges_per_cycle": 1.0 / (_SCENARIO.frequency * coupling.interval),
             "bytes_bare": bare.state_nbytes(),
             "bytes_history": start_dem.slot_body.nbytes + start_dem.shear_body.nbytes,
-            # bodies_forces' per-call buffers: a box index and 6 loads per contact, a count
-            "bytes_scratch": n * (CONTACTS_PER_GRAIN * (8 + 6 * 8) + 8),
+            # bodies_forces' per-call buffers: a flag per grain; per grain inside the boxes'
+            # bounding box its index, a box index and 6 loads per contact, a count
+            "bytes_scratch": n + candidates * (8 + CONTACTS_PER_GRAIN * (8 + 6 * 8) + 8),
             "bodies": int(start_dem.bodies.center.shape[0])}
 
 
@@ -123,7 +131,10 @@ def run(quick: bool) -> list[Row]:
         Row("dem_swim", "coupling cost: coupled / bare DEM (one call)",
             c["coupled"] / c["bare_one_call"], "x", "goal <= 1.15"),
         Row("dem_swim", "of which the body's grain contacts: DEM with body / bare (calls)",
-            c["dem_with_body"] / c["bare_calls"], "x", ""),
+            c["dem_with_body"] / c["bare_calls"], "x",
+            "the contacts and the neighbour-list rebuilds of the grains the body stirs"),
+        Row("dem_swim", "the exchange itself: coupled / DEM with body (calls)",
+            c["coupled"] / c["dem_with_body"], "x", "MuJoCo, the loads in, the poses out"),
         Row("dem_swim", "wall time per simulated cycle at 1 Hz", c["coupled"]
             * c["exchanges_per_cycle"], "s", f"{c['exchanges_per_cycle']:.0f} exchanges"),
         Row("dem_swim", "memory: the DEM's arrays", c["bytes_bare"] / n, "bytes per grain",
@@ -131,5 +142,6 @@ def run(quick: bool) -> list[Row]:
         Row("dem_swim", "memory: of which the body-contact history slots",
             c["bytes_history"] / n, "bytes per grain", "held with or without a body"),
         Row("dem_swim", "memory: body-contact buffers while a step runs", c["bytes_scratch"] / n,
-            "bytes per grain", "allocated per bodies_forces call"),
+            "bytes per grain", f"allocated per bodies_forces call; {c['candidates']} grains "
+            "inside the boxes' bounding box"),
     ]
