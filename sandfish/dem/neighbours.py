@@ -72,10 +72,9 @@ def _sort_into_cells(pos, lo, hi, cell_size):
         order[fill[c]] = i
         fill[c] += 1
     return dims, count, order, cell_of
-# Half-list entries a grain is first given room for in one build (a dense monodisperse packing
-# has 6 on average and at most 12 within the skin; the 6 mm plastic bed's maximum is 11,
-# measured on the tiny robot bed): a grain with more makes the build run once more with room
-# for the largest count found.
+# Half-list entries a grain is first given room for in one build (the tiny 6 mm robot bed has
+# 3.8 per grain on average and 11 at most, measured): a grain with more makes the build scan
+# once more with room for the largest count found.
 LIST_ROOM = 16
 
 
@@ -121,8 +120,8 @@ def build_neighbor_list(pos, rad, lo, hi, skin):
     Returns (start, index): the neighbours of i are index[start[i]:start[i+1]], in the order of
     the cell sort (deterministic). One scan of the cells fills :data:`LIST_ROOM` entries per
     grain (a second scan only if some grain has more), then the rows are packed: the list of
-    a count-then-fill build, in a third of its time (6.6 against 15.5 ms on the 20,760-grain
-    tiny robot bed, one thread). Memory is linear in the number of particles.
+    a count-then-fill build, in well under half its time (6.8 against 18.0 ms on the
+    20,760-grain tiny robot bed, one thread, best of 3 interleaved). Memory is linear in the number of particles.
     """
     n = pos.shape[0]
     rmax = 0.0

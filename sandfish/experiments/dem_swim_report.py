@@ -60,7 +60,8 @@ SWIM_REPORT = Path("docs") / "dem" / "swim-report.json"
 SWIM_SUMMARY = Path("docs") / "dem" / "swim-summary.json"
 #: Each run folder's refitted medium (:func:`sandfish.dem.fit.save_medium` JSON).
 SWIM_LAW_MEDIUM = "swim-law-medium.json"
-#: Each run folder's table-S3 medium with the sides' factor fitted to its DEM eta (the same).
+#: Each run folder's table-S3 medium with its sides' law times the factor fitted to the run's
+#: DEM eta (:func:`sandfish.dem.fit.save_medium` JSON as well).
 SIDES_FACTOR_MEDIUM = "sides-factor-medium.json"
 _DEM_ROD_MEDIA = {"glass-3mm-lp": Path("docs") / "dem" / "user-lp-medium.json",
                   "glass-3mm-cp": Path("docs") / "dem" / "user-cp-medium.json"}
