@@ -10,7 +10,7 @@ def _pairs_by_brute_force(pos, rad, skin):
     d = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=2)
     cut = rad[:, None] + rad[None, :] + skin
     i, j = np.nonzero((d < cut) & (np.arange(len(pos))[None, :] > np.arange(len(pos))[:, None]))
-    return set(zip(i.tolist(), j.tolist()))
+    return set(zip(i.tolist(), j.tolist(), strict=True))
 
 
 @pytest.mark.parametrize("skin_over_radius", [0.2, 3.0])

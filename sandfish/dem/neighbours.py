@@ -121,7 +121,8 @@ def build_neighbor_list(pos, rad, lo, hi, skin):
     the cell sort (deterministic). One scan of the cells fills :data:`LIST_ROOM` entries per
     grain (a second scan only if some grain has more), then the rows are packed: the list of
     a count-then-fill build, in well under half its time (6.8 against 18.0 ms on the
-    20,760-grain tiny robot bed, one thread, best of 3 interleaved). Memory is linear in the number of particles.
+    20,760-grain tiny robot bed, one thread, best of 3 interleaved). Memory is linear in the
+    number of particles.
     """
     n = pos.shape[0]
     rmax = 0.0
