@@ -119,6 +119,9 @@ BAD_INVOCATIONS = [
     ("rft curve --out {tmp}/x.png --points -5", "points must"),
     ("sweep {toml} --workers -1 --store {tmp}/st", "workers must be"),
     ("sweep {toml} --workers 1e3 --store {tmp}/st", "invalid int value"),
+    ("dem swim --bed-margin 0.5 --out {tmp}/ds", "margin must lie in [1, 4], got 0.5"),
+    ("dem swim --bed-margin nan --out {tmp}/ds", "margin must lie in"),
+    ("dem swim --mode paper --bed-margin 2 --out {tmp}/ds", "margin must be 1 in the paper mode"),
 ]
 
 

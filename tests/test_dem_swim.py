@@ -140,6 +140,41 @@ def test_mode_table_grains():
     assert set(MODES) == {"tiny", "user", "paper"}
     with pytest.raises(ValueError, match="mode"):
         plan_bed(ROBOT, "huge")
+
+
+@pytest.mark.parametrize("mode", ["tiny", "user"])
+def test_bed_margin_scales_every_clearance_and_keeps_the_body_where_it_was(mode):
+    base, roomy = plan_bed(ROBOT, mode), plan_bed(ROBOT, mode, margin=1.5)
+    size = MODES[mode]["robot"]
+    lo, hi = np.array(base.shape_lo), np.array(base.shape_hi)
+    assert roomy.footprint[0] == pytest.approx(
+        hi[0] - lo[0] + swim_reach(ROBOT) + 1.5 * (size.ahead + size.behind))
+    assert roomy.footprint[1] == pytest.approx(hi[1] - lo[1] + 3.0 * size.side)
+    assert roomy.behind == pytest.approx(1.5 * size.behind)
+    # the same depth below the surface, the floor farther below the body
+    assert roomy.depth == base.depth
+    assert roomy.fill_height - base.fill_height == pytest.approx(0.5 * size.floor)
+    volume = np.prod(roomy.footprint) * roomy.fill_height / (np.prod(base.footprint)
+                                                             * base.fill_height)
+    assert roomy.grains / base.grains == pytest.approx(volume, rel=1e-3)
+    assert plan_bed(ROBOT, mode, margin=1.0) == base
+
+
+@pytest.mark.parametrize("margin, match", [(0.99, r"margin must lie in \[1, 4\], got 0.99"),
+                                           (4.5, "got 4.5"), (math.nan, "margin must lie"),
+                                           (True, "margin must be a real number")])
+def test_bed_margin_out_of_range_is_refused_by_name(margin, match):
+    with pytest.raises(ValueError, match=match):
+        plan_bed(ROBOT, "user", margin=margin)
+
+
+def test_paper_container_takes_no_margin():
+    assert plan_bed(ROBOT, "paper", margin=1.0).footprint == MODES["paper"]["robot"].container[:2]
+    with pytest.raises(ValueError, match="margin must be 1 in the paper mode"):
+        plan_bed(ROBOT, "paper", margin=1.5)
+
+
+def test_coupling_numerics_refuse_a_fractional_exchange():
     with pytest.raises(ValueError, match="exchange_interval"):
         CouplingNumerics(exchange_interval=1.05e-4).resolve(7e-5, 1e-4)
 
@@ -316,6 +351,17 @@ def test_dem_swim_is_a_sweep_kind_checked_up_front(monkeypatch, tmp_path):
     assert "mode" in kind.params and "stepper" not in kind.params
     with pytest.raises(ValueError, match="mode must be one of tiny, user, paper"):
         config_from_dict({"name": "bad", "base": {"kind": "dem_swim", "mode": "huge"}})
+    with pytest.raises(ValueError, match="bed_margin must"):
+        config_from_dict({"name": "bad", "base": {"kind": "dem_swim", "bed_margin": 0.5}})
+    from sandfish.experiments import SerialExecutor, run_sweep
+
+    monkeypatch.setenv("SANDFISH_DEM_SWIM_DIR", str(tmp_path / "refused"))
+    paper_with_margin = config_from_dict({"name": "bad", "base": {
+        "kind": "dem_swim", "body": "robot", "mode": "paper", "bed_margin": 2.0}})
+    with pytest.raises(ValueError, match="margin must be 1 in the paper mode"):
+        run_sweep(paper_with_margin, tmp_path / "store", executor=SerialExecutor(),
+                  progress=False)
+    assert not (tmp_path / "refused").exists()  # refused before any work
     monkeypatch.setenv("SANDFISH_DEM_SWIM_DIR", str(tmp_path / "ck"))
     assert dem_swim_checkpoints() == tmp_path / "ck"
     monkeypatch.delenv("SANDFISH_DEM_SWIM_DIR")

@@ -36,7 +36,8 @@ def _fake_run(folder, point, depth, v_over_lambda, seed):
               "grains": 1000, "wall_time_s": 1.0, "depth": depth, "samples": 72,
               "momentum_residual": 1e-14, "complete": True, "v_x": v_over_lambda * lam,
               "lambda": lam, "footprint_m": [0.1, 0.1], "fill_height_m": 0.1,
-              "packing_near_body": 0.55, "bed_volume_fraction": 0.61, "steps": 10}
+              "packing_near_body": 0.55, "bed_volume_fraction": 0.61, "steps": 10,
+              "dem_dt": 2e-5, "mujoco_dt": 1e-4, "exchange_interval": 2e-4}
     (folder / "result.json").write_text(json.dumps(result))
     return sc
 
@@ -44,19 +45,26 @@ def _fake_run(folder, point, depth, v_over_lambda, seed):
 def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
     by_name = {p.name: p for p in POINTS}
     sc2 = _fake_run(tmp_path / "a", by_name["sandfish-tapered-lp-2hz"], 0.05, 0.55 * 2.0, 0)
-    _fake_run(tmp_path / "b", by_name["sandfish-tapered-lp-4hz"], 0.05, 0.55 * 4.0, 1)
+    _fake_run(tmp_path / "sandfish-tapered-lp-4hz", by_name["sandfish-tapered-lp-4hz"], 0.05,
+              0.55 * 4.0, 1)
     _fake_run(tmp_path / "c", by_name["sandfish-tapered-cp-4hz"], 0.05, 0.55 * 4.0, 2)
-    report = measure(tmp_path, root=tmp_path)
+    check = report_module.CHECKS[0]
+    assert check.base == "sandfish-tapered-lp-4hz"
+    _fake_run(tmp_path / "checks" / check.name, by_name[check.base], 0.05, 0.54 * 4.0, 3)
+    report = measure(tmp_path, root=tmp_path, checks_dir=tmp_path / "checks")
+    (row,) = report["checks"]  # the check's run is not a run of the table
+    assert row["name"] == check.name and row["eta_change"] == 0.0  # both fake etas are 0.5
     runs = {e["name"]: e for e in report["runs"]}
     assert set(runs) == {"sandfish-tapered-lp-2hz", "sandfish-tapered-lp-4hz",
                          "sandfish-tapered-cp-4hz"}
     reference = simulate(sc2).eta  # table S3's law, the law that wrote the records
     entry = runs["sandfish-tapered-lp-2hz"]
     assert entry["rft_swim_law_eta"] == pytest.approx(reference, rel=1e-4)
-    held, other_medium = entry["held_out"]
-    assert held["fitted_on"] == "sandfish-tapered-lp-4hz"
+    by_fit = {h["fitted_on"]: h for h in entry["held_out"]}
+    assert set(by_fit) == {"sandfish-tapered-lp-4hz", "sandfish-tapered-cp-4hz"}
+    held = by_fit["sandfish-tapered-lp-4hz"]
     # a CP law is not a law of the LP bed; the CP run's sides' factor is applied to the LP one
-    assert other_medium["fitted_on"] == "sandfish-tapered-cp-4hz"
+    other_medium = by_fit["sandfish-tapered-cp-4hz"]
     assert other_medium["swim_law_eta"] is None
     scale_cp = runs["sandfish-tapered-cp-4hz"]["body_scale"]
     assert other_medium["body_scale_eta"] == pytest.approx(
@@ -76,6 +84,7 @@ def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
     text = "\n".join(markdown(report))
     assert target("sim.eta_tapered").quote() in text and "sandfish-tapered-lp-4hz" in text
     assert "Not run yet" in text
+    assert f"| {check.name} | {check.base} | {check.what} |" in text
     # the refitted law as a medium file for `sandfish swim --medium-file`
     saved = load_medium(tmp_path / "a" / SWIM_LAW_MEDIUM)
     np.testing.assert_allclose(saved.side.as_tuple(), sc2.medium.side.as_tuple(), rtol=1e-5,
@@ -97,3 +106,25 @@ def test_paper_targets_of_the_table():
 def test_unknown_points_exit_2(capsys):
     assert report_module.main(["--points", "robot-n99", "--report-only"]) == 2
     assert "robot-n99" in capsys.readouterr().err
+
+
+def test_a_check_is_reported_against_its_own_run(tmp_path):
+    from sandfish.experiments.dem_swim_report import CHECKS, measure_checks
+
+    def result(folder, **values):
+        folder.mkdir(parents=True)
+        base = {"eta": 0.5, "rft_eta": 0.68, "grains": 1000, "footprint_m": [0.3, 0.1],
+                "fill_height_m": 0.11, "depth": 0.076, "dem_dt": 2e-5, "mujoco_dt": 1e-4,
+                "exchange_interval": 2e-4, "wall_time_s": 10.0, "momentum_residual": 1e-14,
+                "packing_near_body": 0.54}
+        (folder / "result.json").write_text(json.dumps({**base, **values}))
+
+    check = next(c for c in CHECKS if c.bed_margin != 1.0)
+    assert check.point().name == check.base
+    result(tmp_path / "runs" / check.base)
+    result(tmp_path / "checks" / check.name, eta=0.49, grains=2000, bed_margin=1.5)
+    result(tmp_path / "checks" / "not-a-check", eta=0.1)  # a folder no check names
+    (row,) = measure_checks(tmp_path / "checks", tmp_path / "runs")
+    assert row["name"] == check.name and row["bed_margin"] == 1.5
+    assert row["eta_change"] == pytest.approx(0.49 / 0.5 - 1.0)
+    assert row["base_grains"] == 1000 and row["rft_eta_change"] == 0.0

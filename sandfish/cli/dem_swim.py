@@ -25,6 +25,9 @@ def register_swim(sub) -> None:
     s.add_argument("--mode", default="tiny", choices=("tiny", "user", "paper"))
     s.add_argument("--depth", type=float, default=None,
                    help="body mid-plane below the surface, m (default: the mode's)")
+    s.add_argument("--bed-margin", type=float, default=1.0,
+                   help="the mode's clearances around the body times this (1 to 4; tiny and "
+                        "user): the larger-bed check that the walls do not matter")
     s.add_argument("--seed", type=int, default=0, help="bed seed")
     s.add_argument("--dem-dt", type=float, default=None, help="DEM step, s (preset's)")
     s.add_argument("--mujoco-dt", type=float, default=None, help="largest MuJoCo step, s")
@@ -53,8 +56,8 @@ def dem_swim_command(args) -> int:
                   n_segments=args.n_segments, seed=args.seed,
                   samples_per_cycle=args.samples_per_cycle)
     numerics = CouplingNumerics(args.dem_dt, args.mujoco_dt, args.exchange_interval)
-    run = DemSwim(sc, args.mode, depth=args.depth, numerics=numerics, out=args.out,
-                  progress=not args.quiet, resume=not args.no_resume)
+    run = DemSwim(sc, args.mode, depth=args.depth, margin=args.bed_margin, numerics=numerics,
+                  out=args.out, progress=not args.quiet, resume=not args.no_resume)
     run.run(stop_after=args.stop_after)
     out = run.write_results()
     if args.json:

@@ -78,6 +78,7 @@ from sandfish.io import atomic_path, write_json_atomic
 from sandfish.measurement import SwimResult, measure
 from sandfish.scenario import Scenario, place_on_wave
 from sandfish.swim import PoseRecorder, bare_body, servo_targets
+from sandfish.validation import check_in_range
 
 __all__ = ["BedSize", "MODES", "RELAX_TIME", "KNUCKLE_INSET", "WALL_CLEARANCE", "BedTooSmall",
            "CouplingNumerics", "Coupling", "BedPlan", "swim_reach",
@@ -138,6 +139,10 @@ MODES: dict[str, dict[str, BedSize]] = {
     "paper": {"sandfish": BedSize(container=(0.25, 0.24, 0.17)),
               "robot": BedSize(container=(188 * _PD_6MM, 62 * _PD_6MM, 24 * _PD_6MM))},
 }
+
+#: The largest ``margin`` of :func:`plan_bed`: a user bed 4 times as roomy around the sandfish
+#: holds about 20 times its grains (the default's 132,000: already an hour a cycle here).
+MAX_BED_MARGIN = 4.0
 
 # medium -> (DEM preset, packing)
 _MEDIUM_BED = {"glass-3mm-lp": ("glass-3mm", "lp"), "glass-3mm-cp": ("glass-3mm", "cp"),
@@ -408,12 +413,16 @@ def _reach(scenario: Scenario, lo, hi) -> float:
     return (scenario.transient_cycles + scenario.cycles) * wavelength
 
 
-def plan_bed(scenario: Scenario, mode: str, depth: float | None = None) -> BedPlan:
+def plan_bed(scenario: Scenario, mode: str, depth: float | None = None,
+             margin: float = 1.0) -> BedPlan:
     """The bed of ``mode`` for ``scenario`` (see :data:`MODES`); ``depth`` (m) overrides the
     mode's (tiny: cover + half height; user and paper: the scenario's, by default the model's
-    burial depth)."""
+    burial depth). ``margin`` (1 to :data:`MAX_BED_MARGIN`) multiplies the mode's clearances
+    (ahead, behind, side, floor) to show that the walls do not matter; the paper mode's
+    container is fixed (margin 1 only)."""
     if mode not in MODES:
         raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    margin = float(check_in_range("margin", margin, 1.0, MAX_BED_MARGIN))
     if scenario.medium_name not in _MEDIUM_BED:
         raise ValueError(f"medium must be one of {', '.join(_MEDIUM_BED)} for the DEM, got "
                          f"{scenario.medium_name!r}")
@@ -424,13 +433,17 @@ def plan_bed(scenario: Scenario, mode: str, depth: float | None = None) -> BedPl
         depth = half_h + size.cover if size.cover is not None else scenario.depth
     depth = float(depth)
     if size.container is not None:
+        if margin != 1.0:
+            raise ValueError(f"margin must be 1 in the {mode} mode (its container is fixed), "
+                             f"got {margin!r}")
         fx, fy, fill = size.container
         behind = 0.25 * (fx - float(hi[0] - lo[0]))
     else:
-        behind = size.behind
-        fx = float(hi[0] - lo[0]) + _reach(scenario, lo, hi) + size.ahead + size.behind
-        fy = float(hi[1] - lo[1]) + 2 * size.side
-        fill = depth + half_h + size.floor
+        behind = margin * size.behind
+        fx = (float(hi[0] - lo[0]) + _reach(scenario, lo, hi)
+              + margin * (size.ahead + size.behind))
+        fy = float(hi[1] - lo[1]) + 2 * margin * size.side
+        fill = depth + half_h + margin * size.floor
     if not (half_h < depth < fill - half_h):
         raise ValueError(f"depth must keep the body in the bed: {half_h:.4g} < depth < "
                          f"{fill - half_h:.4g} m, got {depth!r}")
@@ -507,9 +520,11 @@ class DemSwim:
     """A scenario swum in the DEM, stepwise and resumable (see :func:`swim_dem`)."""
 
     def __init__(self, scenario: Scenario, mode: str = "tiny", *, depth: float | None = None,
-                 numerics: CouplingNumerics = CouplingNumerics(), out: str | os.PathLike | None
-                 = None, still: bool = False, progress: bool = False, resume: bool = True):
-        self.plan = plan_bed(scenario, mode, depth)
+                 margin: float = 1.0, numerics: CouplingNumerics = CouplingNumerics(),
+                 out: str | os.PathLike | None = None, still: bool = False,
+                 progress: bool = False, resume: bool = True):
+        self.plan = plan_bed(scenario, mode, depth, margin)
+        self.margin = float(margin)
         # the scenario at the depth the body swims at (the RFT twin runs at the same depth)
         self.scenario = scenario.replace(depth=self.plan.depth)
         self.mode = mode
@@ -726,6 +741,7 @@ class DemSwim:
                  "grains_removed": int(self.removed), "depth": float(self.plan.depth),
                  "footprint_m": list(self.plan.footprint),
                  "fill_height_m": float(self.plan.fill_height), "mode": self.mode,
+                 "bed_margin": self.margin,
                  "dem_dt": self.dem_dt, "mujoco_dt": float(self.model.opt.timestep),
                  "exchange_interval": c.interval}
         return res, extra
@@ -771,7 +787,7 @@ class DemSwim:
 
 
 def swim_dem(scenario: Scenario, mode: str = "tiny", *, depth: float | None = None,
-             numerics: CouplingNumerics = CouplingNumerics(),
+             margin: float = 1.0, numerics: CouplingNumerics = CouplingNumerics(),
              out: str | os.PathLike | None = None, still: bool = False, progress: bool = False,
              resume: bool = True) -> tuple[SwimResult, dict, dict]:
     """Swim ``scenario`` in a DEM bed of ``mode`` (module docstring). With ``out`` the poured bed
@@ -781,8 +797,8 @@ def swim_dem(scenario: Scenario, mode: str = "tiny", *, depth: float | None = No
     Returns (the measured :class:`SwimResult`, the DEM's numbers: grains, steps, wall_time_s,
     momentum_residual, packing near the body, ...; the per-segment records of
     :meth:`DemSwim.segment_records`)."""
-    run = DemSwim(scenario, mode, depth=depth, numerics=numerics, out=out, still=still,
-                  progress=progress, resume=resume)
+    run = DemSwim(scenario, mode, depth=depth, margin=margin, numerics=numerics, out=out,
+                  still=still, progress=progress, resume=resume)
     run.run()
     res, extra = run.result()
     return res, extra, run.segment_records()

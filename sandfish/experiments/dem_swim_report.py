@@ -25,7 +25,9 @@ same depth (:func:`sandfish.swim.simulate`), which split the RFT's overshoot int
    from those and from the same body in another medium.
 
 and, per segment, the DEM force against the RFT's in the same state (magnitude ratio, the
-angles of both from -v: :class:`sandfish.dem.swim_law.SwimLaw`). Where the
+angles of both from -v: :class:`sandfish.dem.swim_law.SwimLaw`). The :data:`CHECKS` are runs
+of a point with one thing changed (a step halved, the bed widened, the depth), committed in
+``docs/dem/swim-checks/`` and reported beside their point's run (:func:`measure_checks`). Where the
 tapered sandfish has runs at two frequencies, eta also comes from the slope of v_x / lambda
 against f, as the paper measured it (section 2).
 """
@@ -50,13 +52,15 @@ from sandfish.media import medium_from_dict
 from sandfish.scenario import Scenario
 from sandfish.targets import Target, target
 
-__all__ = ["POINTS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_SUMMARY", "SWIM_LAW_MEDIUM",
-           "SIDES_FACTOR_MEDIUM", "Point",
-           "paper_target", "run_point", "measure", "markdown", "load_report", "main"]
+__all__ = ["POINTS", "CHECKS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_CHECKS", "SWIM_SUMMARY",
+           "SWIM_LAW_MEDIUM", "SIDES_FACTOR_MEDIUM", "Point", "Check", "paper_target",
+           "run_point", "measure", "measure_checks", "markdown", "load_report", "main"]
 
 #: Relative to the repository root.
 SWIM_RUNS = Path("docs") / "dem" / "swim-runs"
 SWIM_REPORT = Path("docs") / "dem" / "swim-report.json"
+#: The checks' runs (:data:`CHECKS`), apart from the table's.
+SWIM_CHECKS = Path("docs") / "dem" / "swim-checks"
 SWIM_SUMMARY = Path("docs") / "dem" / "swim-summary.json"
 #: Each run folder's refitted medium (:func:`sandfish.dem.fit.save_medium` JSON).
 SWIM_LAW_MEDIUM = "swim-law-medium.json"
@@ -95,8 +99,8 @@ class Point:
 
 
 # Ref: section 4.1 (sandfish: A/lambda 0.22, xi 1, LP and CP, 2 and 4 Hz in the paper's slope)
-# and section 4.2 (robot: 6 mm plastic, A/lambda 0.2; N = 7 at 0.5 Hz as figure 5a, N = 15 and
-# 30 at the frequency of the segment-number sweep, figure 5b).
+# and section 4.2 (robot: 6 mm plastic, A/lambda 0.2; N = 7 at 0.5 Hz as figure 5a, N = 7, 15
+# and 30 at the frequency of the segment-number sweep, figure 5b).
 POINTS: tuple[Point, ...] = (
     Point("sandfish-tapered-lp-2hz", "sandfish", "glass-3mm-lp", 0.22, 2.0, "tapered", 50),
     Point("sandfish-tapered-lp-4hz", "sandfish", "glass-3mm-lp", 0.22, 4.0, "tapered", 50),
@@ -105,10 +109,51 @@ POINTS: tuple[Point, ...] = (
     Point("sandfish-tapered-cp-2hz", "sandfish", "glass-3mm-cp", 0.22, 2.0, "tapered", 50),
     Point("sandfish-tapered-cp-4hz", "sandfish", "glass-3mm-cp", 0.22, 4.0, "tapered", 50),
     Point("robot-n7", "robot", "plastic-6mm", 0.2, 0.5, None, 7),
+    Point("robot-n7-2hz", "robot", "plastic-6mm", 0.2,
+          target("robot.n_sweep_frequency").value, None, 7),
     Point("robot-n15", "robot", "plastic-6mm", 0.2, target("robot.n_sweep_frequency").value,
           None, 15),
     Point("robot-n30", "robot", "plastic-6mm", 0.2, target("robot.n_sweep_frequency").value,
           None, 30),
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Check:
+    """A run of point ``base`` of :data:`POINTS` with one thing of the coupling or the bed
+    changed (``what`` says which): the DEM step, the MuJoCo step or the exchange interval
+    (s; None: the run's default), the bed's clearances times ``bed_margin``, or the body's
+    ``depth`` (m; None: the model's burial depth). Its eta against the base run's tells
+    whether the numbers of the table are converged, free of the walls, and how they depend on
+    depth."""
+
+    name: str
+    base: str
+    what: str
+    dem_dt: float | None = None
+    mujoco_dt: float | None = None
+    exchange_interval: float | None = None
+    bed_margin: float = 1.0
+    depth: float | None = None
+
+    def point(self) -> Point:
+        """The base point."""
+        return next(p for p in POINTS if p.name == self.base)
+
+
+# The tapered sandfish in LP at 4 Hz, the table's cheapest sandfish run, with its defaults
+# halved (the glass preset's DEM step 2e-5 s, exchanges of ten of them, MuJoCo's 1e-4 s: two
+# substeps per exchange), its bed's every clearance 1.5 times as wide (side walls 4.5 cm from
+# the body's sway, 4.5 cm of grains under it), and at 5 cm instead of 7.6 cm below the surface.
+CHECKS: tuple[Check, ...] = (
+    Check("sandfish-tapered-lp-4hz-exchange-half", "sandfish-tapered-lp-4hz",
+          "exchange interval halved (1e-4 s: five DEM steps)", exchange_interval=1e-4),
+    Check("sandfish-tapered-lp-4hz-mujoco-half", "sandfish-tapered-lp-4hz",
+          "MuJoCo step halved (5e-5 s: four substeps per exchange)", mujoco_dt=5e-5),
+    Check("sandfish-tapered-lp-4hz-bed-margin-1.5", "sandfish-tapered-lp-4hz",
+          "every bed clearance x 1.5 (ahead, behind, sides, floor)", bed_margin=1.5),
+    Check("sandfish-tapered-lp-4hz-depth-5cm", "sandfish-tapered-lp-4hz",
+          "body 5 cm below the surface (7.6 cm in the table)", depth=0.05),
 )
 
 
@@ -123,20 +168,50 @@ def paper_target(body: str, shape: str | None, medium: str, n_segments: int) -> 
     return target("sim.eta_tapered" if shape == "tapered" else "sim.eta_flat_head")
 
 
-def run_point(point: Point, work: Path, progress: bool = True) -> Path:
-    """Run (or resume, or find finished) ``point`` in ``work / point.name``: its folder holds
-    ``result.json`` and ``segments.npz`` as ``sandfish dem swim --out`` leaves them."""
-    from sandfish.dem.coupled import DemSwim
+def run_point(point: Point | Check, work: Path, progress: bool = True) -> Path:
+    """Run (or resume, or find finished) ``point`` (a point of the table or a check) in
+    ``work / point.name``: its folder holds ``result.json`` and ``segments.npz`` as
+    ``sandfish dem swim --out`` leaves them."""
+    from sandfish.dem.coupled import CouplingNumerics, DemSwim
 
     out = Path(work) / point.name
     result = out / "result.json"
     if result.is_file() and json.loads(result.read_text()).get("complete"):
         return out
     out.mkdir(parents=True, exist_ok=True)
-    run = DemSwim(point.scenario(), "user", out=out, progress=progress)
+    if isinstance(point, Check):
+        numerics = CouplingNumerics(point.dem_dt, point.mujoco_dt, point.exchange_interval)
+        run = DemSwim(point.point().scenario(), "user", depth=point.depth,
+                      margin=point.bed_margin, numerics=numerics, out=out, progress=progress)
+    else:
+        run = DemSwim(point.scenario(), "user", out=out, progress=progress)
     run.run()
     run.write_results()
     return out
+
+
+def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
+                   runs_dir: Path | str = SWIM_RUNS) -> list[dict]:
+    """Each finished check in ``checks_dir`` beside its base run in ``runs_dir``: both etas
+    (DEM and the RFT twin at the run's depth), the relative change, and the beds."""
+    rows = []
+    for check in CHECKS:
+        path, base_path = (Path(checks_dir) / check.name / "result.json",
+                           Path(runs_dir) / check.base / "result.json")
+        if not (path.is_file() and base_path.is_file()):
+            continue
+        run, base = json.loads(path.read_text()), json.loads(base_path.read_text())
+        rows.append({"name": check.name, "base": check.base, "what": check.what,
+                     **{f"{key}": run[key] for key in (
+                         "eta", "rft_eta", "grains", "footprint_m", "fill_height_m", "depth",
+                         "dem_dt", "mujoco_dt", "exchange_interval", "wall_time_s",
+                         "momentum_residual", "packing_near_body")},
+                     "bed_margin": run.get("bed_margin", 1.0),
+                     "base_eta": base["eta"], "base_rft_eta": base["rft_eta"],
+                     "base_grains": base["grains"],
+                     "eta_change": run["eta"] / base["eta"] - 1.0,
+                     "rft_eta_change": run["rft_eta"] / base["rft_eta"] - 1.0})
+    return rows
 
 
 def _point_of(result: dict) -> Point:
@@ -174,8 +249,10 @@ def _body_scale(scenario: Scenario, eta) -> float | None:
         return None
 
 
-def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> dict:
-    """The report of the finished runs in ``runs_dir`` (module docstring)."""
+def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
+            checks_dir: Path | str = SWIM_CHECKS) -> dict:
+    """The report of the finished runs in ``runs_dir`` and checks in ``checks_dir`` (module
+    docstring)."""
     t0 = time.perf_counter()
     folders = sorted(p.parent for p in Path(runs_dir).glob("*/result.json"))
     runs = [_load_run(f) for f in folders]
@@ -226,9 +303,9 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> dict:
                            and law.medium.volume_fraction == sc.medium.volume_fraction)
             # the refitted law is a medium: it transfers within its medium only; the sides'
             # factor is relative to the medium's table-S3 law: it also transfers to the same
-            # body and head in another medium
-            same_body = (other_point.body == point.body and other_point.shape == point.shape
-                         and other_point.n_segments == point.n_segments)
+            # body and head in another medium, or with another number of segments
+            # (the robot's head is the same box face at every N)
+            same_body = other_point.body == point.body and other_point.shape == point.shape
             if not (same_medium or same_body):
                 continue
             held = {"fitted_on": other_point.name, "swim_law_eta": None,
@@ -256,6 +333,7 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> dict:
     done = {e["name"] for e in entries}
     return {"runs": entries, "eta_slope": slopes,
             "not_run": [p.name for p in POINTS if p.name not in done],
+            "checks": measure_checks(checks_dir, runs_dir),
             "wall_time_s": time.perf_counter() - t0}
 
 
@@ -330,6 +408,18 @@ def markdown(report: dict | None) -> list[str]:
         out.append(f"| {e['name']} | {quarters(seg['magnitude_ratio'])} | "
                    f"{quarters(seg['angle_dem'])} | {quarters(seg['angle_rft'])} | "
                    f"{law['perp_ratio']:.2f}, {law['par_ratio']:.2f} | {law['cap_factor']:.2f} |")
+    checks = report.get("checks", [])
+    if checks:
+        out += ["", "### Checks: the coupling's steps, the bed's walls, the depth", "",
+                "Each check is a table run with one thing changed, its eta against that run's "
+                "(the RFT twin at the check's depth beside it).", "",
+                "| check | of run | changed | grains | DEM eta | run's DEM eta | change "
+                "| RFT eta (change) |", "|---|---|---|---|---|---|---|---|"]
+        for c in checks:
+            out.append(f"| {c['name']} | {c['base']} | {c['what']} | {c['grains']:,} | "
+                       f"{_f(c['eta'])} | {_f(c['base_eta'])} | "
+                       f"{100 * c['eta_change']:+.1f} % | {_f(c['rft_eta'])} "
+                       f"({100 * c['rft_eta_change']:+.1f} %) |")
     if report["not_run"]:
         out += ["", f"Not run yet: {', '.join(report['not_run'])}."]
     return out + [""]
@@ -340,12 +430,12 @@ def main(argv=None) -> int:
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--work", default="out/dem-swim", help="run folders (resumable)")
     parser.add_argument("--points", nargs="*", default=None,
-                        help=f"names of the points to run (default all: "
-                             f"{', '.join(p.name for p in POINTS)})")
+                        help=f"names of the points and checks to run (default all: "
+                             f"{', '.join(p.name for p in (*POINTS, *CHECKS))})")
     parser.add_argument("--report-only", action="store_true",
                         help="run nothing: report the runs in docs/dem/swim-runs")
     args = parser.parse_args(argv)
-    names = {p.name for p in POINTS}
+    names = {p.name for p in (*POINTS, *CHECKS)}
     chosen = names if args.points is None else set(args.points)
     unknown = chosen - names
     if unknown:
@@ -353,10 +443,11 @@ def main(argv=None) -> int:
               f"{', '.join(sorted(names))})", file=sys.stderr)
         return 2
     if not args.report_only:
-        for point in POINTS:
+        for point, runs_dir in [*((p, SWIM_RUNS) for p in POINTS),
+                                *((c, SWIM_CHECKS) for c in CHECKS)]:
             if point.name in chosen:
                 folder = run_point(point, Path(args.work))
-                dest = SWIM_RUNS / point.name
+                dest = runs_dir / point.name
                 dest.mkdir(parents=True, exist_ok=True)
                 for name in ("result.json", "segments.npz"):
                     with atomic_path(dest / name) as tmp:

@@ -153,11 +153,14 @@ _DEM_SWIM_PARAMS = {
        if name not in ("stepper", "dive_angle_deg", "joint_limits")},
     "mode": Param("str", "tiny", choices=("tiny", "user", "paper"),
                   doc="DEM bed size: tiny (tests), user (a laptop), paper (the paper's bed)"),
+    "bed_margin": Param("float", 1.0, 1.0, 4.0,
+                        doc="the mode's clearances around the body times this (tiny and user; "
+                            "sandfish.dem.coupled.plan_bed)"),
 }
 # what the coupled run reports beside the swimming metrics
 _DEM_EXTRA = ("grains", "steps", "exchanges", "momentum_residual", "packing_near_body",
               "bed_volume_fraction", "grains_removed", "depth", "dem_dt", "mujoco_dt",
-              "exchange_interval")
+              "exchange_interval", "bed_margin")
 
 
 def dem_swim_checkpoints() -> Path:
@@ -170,12 +173,19 @@ def dem_swim_checkpoints() -> Path:
     return Path(cache_home) / "sandfish" / "dem-swim"
 
 
+def _dem_swim_bed(p: dict) -> object:
+    """The point's DEM bed plan (ValueError naming the field, the mode and margin included)."""
+    coupled = importlib.import_module("sandfish.dem.coupled")
+    return coupled.plan_bed(_scenario(p), p["mode"], margin=p["bed_margin"])
+
+
 def _run_dem_swim(p: dict, seed: int) -> dict:
     coupled = importlib.import_module("sandfish.dem.coupled")
     scenario = _scenario(p, seed)
     point = hashlib.sha256(repr((sorted(p.items()), seed, code_fingerprint("dem_swim")))
                            .encode()).hexdigest()[:16]
-    run = coupled.DemSwim(scenario, p["mode"], out=dem_swim_checkpoints() / point)
+    run = coupled.DemSwim(scenario, p["mode"], margin=p["bed_margin"],
+                          out=dem_swim_checkpoints() / point)
     run.run()
     res, extra = run.result()
     rft = run.rft_twin()
@@ -206,7 +216,7 @@ KINDS: dict[str, Kind] = {
                                               PLUGIN_SOURCES, "sandfish.rft"),
                      doc="sandfish.swim.simulate: the MuJoCo swimmer"),
     "dem_swim": Kind("dem_swim", _DEM_SWIM_PARAMS, _run_dem_swim, _resolve_body_defaults,
-                     seeded=True, module="sandfish.dem.coupled", precheck=_scenario,
+                     seeded=True, module="sandfish.dem.coupled", precheck=_dem_swim_bed,
                      sources=_SWIM_SOURCES + ("sandfish.stepper", "sandfish.native",
                                               PLUGIN_SOURCES, "sandfish.rft", "sandfish.dem"),
                      doc="sandfish.dem.coupled.swim_dem: the body in the DEM bed, beside "
