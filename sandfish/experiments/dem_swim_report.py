@@ -192,8 +192,9 @@ def run_point(point: Point | Check, work: Path, progress: bool = True) -> Path:
 
 def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
                    runs_dir: Path | str = SWIM_RUNS) -> list[dict]:
-    """Each finished check in ``checks_dir`` beside its base run in ``runs_dir``: both etas
-    (DEM and the RFT twin at the run's depth), the relative change, and the beds."""
+    """Each finished check in ``checks_dir`` beside its base run in ``runs_dir`` (folders
+    named after them; a run whose ``result.json`` says it is not complete is left out): both
+    etas (DEM and the RFT twin at the check's depth), the relative change, and the beds."""
     rows = []
     for check in CHECKS:
         path, base_path = (Path(checks_dir) / check.name / "result.json",
@@ -201,8 +202,10 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
         if not (path.is_file() and base_path.is_file()):
             continue
         run, base = json.loads(path.read_text()), json.loads(base_path.read_text())
+        if not (run.get("complete", True) and base.get("complete", True)):
+            continue
         rows.append({"name": check.name, "base": check.base, "what": check.what,
-                     **{f"{key}": run[key] for key in (
+                     **{key: run[key] for key in (
                          "eta", "rft_eta", "grains", "footprint_m", "fill_height_m", "depth",
                          "dem_dt", "mujoco_dt", "exchange_interval", "wall_time_s",
                          "momentum_residual", "packing_near_body")},
@@ -331,9 +334,11 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
                 slopes.append({"shape": shape, "medium": medium, "frequencies": f.tolist(),
                                "eta_slope": float(np.polyfit(f, v_over_lam, 1)[0])})
     done = {e["name"] for e in entries}
+    checks = measure_checks(checks_dir, runs_dir)
+    checked = {row["name"] for row in checks}
     return {"runs": entries, "eta_slope": slopes,
             "not_run": [p.name for p in POINTS if p.name not in done],
-            "checks": measure_checks(checks_dir, runs_dir),
+            "checks": checks, "checks_not_run": [c.name for c in CHECKS if c.name not in checked],
             "wall_time_s": time.perf_counter() - t0}
 
 
@@ -420,8 +425,9 @@ def markdown(report: dict | None) -> list[str]:
                        f"{_f(c['eta'])} | {_f(c['base_eta'])} | "
                        f"{100 * c['eta_change']:+.1f} % | {_f(c['rft_eta'])} "
                        f"({100 * c['rft_eta_change']:+.1f} %) |")
-    if report["not_run"]:
-        out += ["", f"Not run yet: {', '.join(report['not_run'])}."]
+    not_run = [*report["not_run"], *report.get("checks_not_run", [])]
+    if not_run:
+        out += ["", f"Not run yet: {', '.join(not_run)}."]
     return out + [""]
 
 
