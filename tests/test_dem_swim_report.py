@@ -121,6 +121,9 @@ def test_a_check_is_reported_against_its_own_run(tmp_path):
 
     check = next(c for c in CHECKS if c.bed_margin != 1.0)
     assert check.point().name == check.base
+    assert check.scenario() == check.point().scenario()
+    reseeded = next(c for c in CHECKS if c.seed != 0)
+    assert reseeded.scenario() == reseeded.point().scenario().replace(seed=reseeded.seed)
     result(tmp_path / "runs" / check.base)
     result(tmp_path / "checks" / check.name, eta=0.49, grains=2000, bed_margin=1.5)
     result(tmp_path / "checks" / "not-a-check", eta=0.1)  # a folder no check names

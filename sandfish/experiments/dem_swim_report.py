@@ -122,10 +122,11 @@ POINTS: tuple[Point, ...] = (
 class Check:
     """A run of point ``base`` of :data:`POINTS` with one thing of the coupling or the bed
     changed (``what`` says which): the DEM step, the MuJoCo step or the exchange interval
-    (s; None: the run's default), the bed's clearances times ``bed_margin``, or the body's
-    ``depth`` (m; None: the model's burial depth). Its eta against the base run's tells
-    whether the numbers of the table are converged, free of the walls, and how they depend on
-    depth."""
+    (s; None: the run's default), the bed's clearances times ``bed_margin``, the body's
+    ``depth`` (m; None: the model's burial depth), or the bed's ``seed`` (another pour of the
+    same bed). Its eta against the base run's tells whether the numbers of the table are
+    converged, free of the walls, how they depend on depth, and how far another bed moves
+    them."""
 
     name: str
     base: str
@@ -135,16 +136,22 @@ class Check:
     exchange_interval: float | None = None
     bed_margin: float = 1.0
     depth: float | None = None
+    seed: int = 0
 
     def point(self) -> Point:
         """The base point."""
         return next(p for p in POINTS if p.name == self.base)
 
+    def scenario(self) -> Scenario:
+        """The base point's scenario with the check's seed."""
+        return self.point().scenario().replace(seed=self.seed)
+
 
 # The tapered sandfish in LP at 4 Hz, the table's cheapest sandfish run, with its defaults
 # halved (the glass preset's DEM step 2e-5 s, exchanges of ten of them, MuJoCo's 1e-4 s: two
 # substeps per exchange), its bed's every clearance 1.5 times as wide (side walls 4.5 cm from
-# the body's sway, 4.5 cm of grains under it), and at 5 cm instead of 7.6 cm below the surface.
+# the body's sway, 4.5 cm of grains under it), at 5 cm instead of 7.6 cm below the surface, and
+# in a bed poured from another seed.
 CHECKS: tuple[Check, ...] = (
     Check("sandfish-tapered-lp-4hz-exchange-half", "sandfish-tapered-lp-4hz",
           "exchange interval halved (1e-4 s: five DEM steps)", exchange_interval=1e-4),
@@ -154,6 +161,8 @@ CHECKS: tuple[Check, ...] = (
           "every bed clearance x 1.5 (ahead, behind, sides, floor)", bed_margin=1.5),
     Check("sandfish-tapered-lp-4hz-depth-5cm", "sandfish-tapered-lp-4hz",
           "body 5 cm below the surface (7.6 cm in the table)", depth=0.05),
+    Check("sandfish-tapered-lp-4hz-seed-1", "sandfish-tapered-lp-4hz",
+          "another bed: poured from seed 1 (0 in the table)", seed=1),
 )
 
 
@@ -181,7 +190,7 @@ def run_point(point: Point | Check, work: Path, progress: bool = True) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     if isinstance(point, Check):
         numerics = CouplingNumerics(point.dem_dt, point.mujoco_dt, point.exchange_interval)
-        run = DemSwim(point.point().scenario(), "user", depth=point.depth,
+        run = DemSwim(point.scenario(), "user", depth=point.depth,
                       margin=point.bed_margin, numerics=numerics, out=out, progress=progress)
     else:
         run = DemSwim(point.scenario(), "user", out=out, progress=progress)
