@@ -31,7 +31,7 @@ from sandfish.dem.coupled import DemSwim
 from sandfish.dem.intruders import CONTACTS_PER_GRAIN
 from sandfish.scenario import Scenario
 
-__all__ = ["coupling_cost", "run"]
+__all__ = ["coupling_cost", "coupling_cost_of", "run"]
 
 _SCENARIO = Scenario("robot", cycles=0.5, transient_cycles=0.0, samples_per_cycle=16,
                      frequency=1.0)
@@ -49,11 +49,18 @@ def _inserted_run(folder: Path) -> DemSwim:
 
 
 def coupling_cost(exchanges: int = 40, repeats: int = 3) -> dict:
-    """Seconds per exchange of each variant (module docstring), grains, DEM steps per exchange,
-    exchanges per simulated cycle and the bytes of the DEM's arrays with and without the body."""
-    numba.set_num_threads(1)
+    """:func:`coupling_cost_of` the tiny robot bed's run (module docstring)."""
     with tempfile.TemporaryDirectory() as tmp:
         run = _inserted_run(Path(tmp))
+    return coupling_cost_of(run, exchanges, repeats)
+
+
+def coupling_cost_of(run: DemSwim, exchanges: int = 40, repeats: int = 3) -> dict:
+    """Seconds per exchange of each variant (module docstring) from ``run``'s present state
+    (a fresh insertion, or a run resumed from its checkpoint in any bed), grains, DEM steps per
+    exchange, exchanges per simulated cycle and the bytes of the DEM's arrays with and without
+    the body. One thread."""
+    numba.set_num_threads(1)
     coupling = run.coupling
     control = run.control  # the gait's servo targets
     coupling.exchange(control)  # compiled, lists warm
@@ -102,7 +109,7 @@ def coupling_cost(exchanges: int = 40, repeats: int = 3) -> dict:
     candidates = int(np.all((start_dem.pos + rad >= lo) & (start_dem.pos - rad <= hi),
                             axis=1).sum())
     return {**best, "grains": n, "dem_steps": steps, "candidates": candidates,
-            "exchanges_per_cycle": 1.0 / (_SCENARIO.frequency * coupling.interval),
+            "exchanges_per_cycle": 1.0 / (run.scenario.frequency * coupling.interval),
             "bytes_bare": bare.state_nbytes(),
             "bytes_history": start_dem.slot_body.nbytes + start_dem.shear_body.nbytes,
             # bodies_forces' per-call buffers: a flag per grain; per grain inside the boxes'

@@ -54,7 +54,8 @@ from sandfish.targets import Target, target
 
 __all__ = ["POINTS", "CHECKS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_CHECKS", "SWIM_SUMMARY",
            "SWIM_LAW_MEDIUM", "SIDES_FACTOR_MEDIUM", "Point", "Check", "paper_target",
-           "run_point", "measure", "measure_checks", "markdown", "load_report", "main"]
+           "run_point", "open_run", "measure", "measure_checks", "markdown", "load_report",
+           "main"]
 
 #: Relative to the repository root.
 SWIM_RUNS = Path("docs") / "dem" / "swim-runs"
@@ -181,22 +182,27 @@ def run_point(point: Point | Check, work: Path, progress: bool = True) -> Path:
     """Run (or resume, or find finished) ``point`` (a point of the table or a check) in
     ``work / point.name``: its folder holds ``result.json`` and ``segments.npz`` as
     ``sandfish dem swim --out`` leaves them."""
-    from sandfish.dem.coupled import CouplingNumerics, DemSwim
-
     out = Path(work) / point.name
     result = out / "result.json"
     if result.is_file() and json.loads(result.read_text()).get("complete"):
         return out
     out.mkdir(parents=True, exist_ok=True)
-    if isinstance(point, Check):
-        numerics = CouplingNumerics(point.dem_dt, point.mujoco_dt, point.exchange_interval)
-        run = DemSwim(point.scenario(), "user", depth=point.depth,
-                      margin=point.bed_margin, numerics=numerics, out=out, progress=progress)
-    else:
-        run = DemSwim(point.scenario(), "user", out=out, progress=progress)
+    run = open_run(point, out, progress)
     run.run()
     run.write_results()
     return out
+
+
+def open_run(point: Point | Check, out: Path, progress: bool = False):
+    """The :class:`sandfish.dem.coupled.DemSwim` of ``point`` in folder ``out``: resumed from
+    its checkpoint there, else from its bed there (or a new pour) at the insertion."""
+    from sandfish.dem.coupled import CouplingNumerics, DemSwim
+
+    if isinstance(point, Check):
+        numerics = CouplingNumerics(point.dem_dt, point.mujoco_dt, point.exchange_interval)
+        return DemSwim(point.scenario(), "user", depth=point.depth, margin=point.bed_margin,
+                       numerics=numerics, out=out, progress=progress)
+    return DemSwim(point.scenario(), "user", out=out, progress=progress)
 
 
 def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
