@@ -148,11 +148,11 @@ class Check:
         return self.point().scenario().replace(seed=self.seed)
 
 
-# The tapered sandfish in LP at 4 Hz, the table's cheapest sandfish run, with its defaults
-# halved (the glass preset's DEM step 2e-5 s, exchanges of ten of them, MuJoCo's 1e-4 s: two
+# The tapered sandfish in LP at 4 Hz, the table's cheapest sandfish run, with the coupling's
+# steps halved (exchanges of ten DEM steps of the glass preset's 2e-5 s; MuJoCo's 1e-4 s, two
 # substeps per exchange), its bed's every clearance 1.5 times as wide (side walls 4.5 cm from
-# the body's sway, 4.5 cm of grains under it), at 5 cm instead of 7.6 cm below the surface, and
-# in a bed poured from another seed.
+# the body's sway, 4.5 cm of grains under it), at 5 cm instead of 7.6 cm below the surface, in
+# a bed poured from another seed, and with its DEM step perturbed.
 CHECKS: tuple[Check, ...] = (
     Check("sandfish-tapered-lp-4hz-exchange-half", "sandfish-tapered-lp-4hz",
           "exchange interval halved (1e-4 s: five DEM steps)", exchange_interval=1e-4),
@@ -164,6 +164,11 @@ CHECKS: tuple[Check, ...] = (
           "body 5 cm below the surface (7.6 cm in the table)", depth=0.05),
     Check("sandfish-tapered-lp-4hz-seed-1", "sandfish-tapered-lp-4hz",
           "another bed: poured from seed 1 (0 in the table)", seed=1),
+    # not a halving: the DEM step changed by one part in a million, how far two runs of the same
+    # bed drift apart from a round-off-sized difference over the run (the floor under which a
+    # check's change is not resolved; examples/dem_swim_convergence.py does the same in tiny)
+    Check("sandfish-tapered-lp-4hz-dem-dt-perturbed", "sandfish-tapered-lp-4hz",
+          "DEM step x (1 - 1e-6): the chaotic spread of one bed", dem_dt=2e-5 * (1 - 1e-6)),
 )
 
 
