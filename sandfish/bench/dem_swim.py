@@ -22,6 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import mujoco
 import numba
 import numpy as np
 
@@ -65,7 +66,11 @@ def coupling_cost_of(run: DemSwim, exchanges: int = 40, repeats: int = 3) -> dic
     control = run.control  # the gait's servo targets
     coupling.exchange(control)  # compiled, lists warm
     start_dem = copy.deepcopy(coupling.system)
-    start_qpos, start_qvel = run.data.qpos.copy(), run.data.qvel.copy()
+    # every round starts from this MuJoCo state, its time included (the gait's targets follow
+    # data.time: with qpos and qvel alone reset, the servos jumped to a later phase)
+    full = mujoco.mjtState.mjSTATE_INTEGRATION
+    start_state = np.zeros(mujoco.mj_stateSize(run.model, full))
+    mujoco.mj_getState(run.model, run.data, start_state, full)
     bare = copy.deepcopy(start_dem)
     bare.set_bodies(np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)),
                     np.zeros((0, 3)), np.zeros((0, 3)))
@@ -74,7 +79,8 @@ def coupling_cost_of(run: DemSwim, exchanges: int = 40, repeats: int = 3) -> dic
 
     def coupled():
         coupling.system = copy.deepcopy(start_dem)
-        run.data.qpos[:], run.data.qvel[:] = start_qpos, start_qvel
+        mujoco.mj_setState(run.model, run.data, start_state, full)
+        mujoco.mj_forward(run.model, run.data)
         t0 = time.perf_counter()
         for _ in range(exchanges):
             coupling.exchange(control)
