@@ -8,10 +8,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 
 import numpy as np
 
-__all__ = ["check_in_range", "check_positive", "check_choice", "Param"]
+__all__ = ["check_in_range", "check_positive", "check_choice", "check_surface", "Param",
+           "Z_SURFACE_MAX"]
+
+#: The farthest a bed's free surface may lie from the world origin, m. The depth laws are
+#: measured over centimetres (rod drags to 7.6 cm, the paper's figure S1); a surface metres away
+#: is a unit mistake (millimetres read as metres), and far enough (hypothesis found 4.9e304 m)
+#: the stress times a facet's area overflows to inf.
+Z_SURFACE_MAX = 10.0
 
 
 def _fmt_interval(lo, hi, lo_open, hi_open) -> str:
@@ -44,6 +52,16 @@ def check_in_range(name: str, value, lo: float = -math.inf, hi: float = math.inf
         raise ValueError(f"{name} must lie in {_fmt_interval(lo, hi, lo_open, hi_open)}{suffix}, "
                          f"got {first:g}")
     return arr
+
+
+def check_surface(z_surface) -> float:
+    """``z_surface`` (m, world z of the bed's free surface) as a float in [-:data:`Z_SURFACE_MAX`,
+    :data:`Z_SURFACE_MAX`]; ValueError naming it for anything else (booleans, non-numbers,
+    NaN and infinities included)."""
+    if (isinstance(z_surface, (bool, np.bool_)) or not isinstance(z_surface, numbers.Real)
+            or not math.isfinite(z_surface)):
+        raise ValueError(f"z_surface must be a finite height in m, got {z_surface!r}")
+    return float(check_in_range("z_surface", z_surface, -Z_SURFACE_MAX, Z_SURFACE_MAX, unit="m"))
 
 
 def check_positive(name: str, value, high: float = math.inf, allow_zero: bool = False, *,

@@ -384,7 +384,7 @@ def test_bad_input_names_the_parameter():
         facet_forces(facets, [0, 0, 0], 2 * np.eye(3), v, 0.0, ZETA)
     with pytest.raises(ValueError, match="geom_pos must be a finite"):
         facet_forces(facets, [0, 0], np.eye(3), v, 0.0, ZETA)
-    with pytest.raises(ValueError, match="z_surface must be a finite number"):
+    with pytest.raises(ValueError, match="z_surface must be a finite height"):
         facet_forces(facets, [0, 0, 0], np.eye(3), v, float("nan"), ZETA)
     with pytest.raises(ValueError, match="facets must be a Facets"):
         facet_forces(None, [0, 0, 0], np.eye(3), v, 0.0, ZETA)

@@ -13,6 +13,7 @@ from sandfish.granular.rft3d import facet_stress
 from sandfish.granular.rft3d_force import Rft3dForce
 from sandfish.granular.rft3d_law import facet_law, lateral_coefficient
 from sandfish.rft3d_support import settle
+from sandfish.validation import Z_SURFACE_MAX
 
 ZETA = 1.0e6  # N/m^3; every expected value below scales with it
 
@@ -243,7 +244,7 @@ from hypothesis import strategies as st  # noqa: E402
 _ANY = st.one_of(st.none(), st.booleans(), st.text(max_size=3),
                  st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**6, 10**6))
 _RANGES = {"medium": (0.0, math.inf, False), "stick": (0.0, 1e-2, True),
-           "v_eps": (1e-6, 10.0, True), "z_surface": (-math.inf, math.inf, True)}
+           "v_eps": (1e-6, 10.0, True), "z_surface": (-Z_SURFACE_MAX, Z_SURFACE_MAX, True)}
 
 
 @settings(max_examples=150, deadline=None)

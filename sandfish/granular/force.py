@@ -26,7 +26,7 @@ from sandfish.granular.law import (
 )
 from sandfish.media import Medium, get_medium
 from sandfish.models.mjcf import GRANULAR_GEOM_GROUP
-from sandfish.validation import check_in_range
+from sandfish.validation import check_in_range, check_surface
 
 __all__ = [
     "DEFAULT_V_EPS",
@@ -237,10 +237,7 @@ class GranularForce:
         self.backend = backend
         self.model = model
         self.medium = get_medium(medium)
-        z = float(z_surface)
-        if not math.isfinite(z):
-            raise ValueError(f"z_surface must be a finite height in m, got {z_surface!r}")
-        self.z_surface = z
+        self.z_surface = check_surface(z_surface)
         self.v_eps = float(check_in_range("v_eps", v_eps, V_EPS_MIN, math.inf, unit="m/s"))
         self.head_drag = self._head_drag(model, head_drag)
 

@@ -104,6 +104,7 @@ import numbers
 import numpy as np
 
 from sandfish.granular.facets import Facets
+from sandfish.validation import check_surface
 
 __all__ = [
     "GENERIC",
@@ -376,12 +377,10 @@ def facet_forces(facets: Facets, geom_pos, geom_mat, velocity, z_surface, zeta,
                          f"{mat.shape}")
     if np.abs(mat @ mat.T - np.eye(3)).max() > UNIT_TOL:
         raise ValueError("geom_mat must be a rotation (orthonormal rows)")
-    if (isinstance(z_surface, bool) or not isinstance(z_surface, numbers.Real)
-            or not math.isfinite(z_surface)):
-        raise ValueError(f"z_surface must be a finite number (m), got {z_surface!r}")
+    z_surface = check_surface(z_surface)
     point = pos + facets.centroid @ mat.T
     normal = facets.normal @ mat.T
-    depth = float(z_surface) - point[:, 2]
+    depth = z_surface - point[:, 2]
     stress = facet_stress(normal, velocity, depth, zeta, coefficients)
     return FacetLoads(point=point, normal=normal, depth=depth, stress=stress,
                       force=stress * facets.area[:, None])

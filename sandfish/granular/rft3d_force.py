@@ -53,7 +53,7 @@ from sandfish.granular.force import (
 )
 from sandfish.granular.rft3d import Rft3dMedium, RftCoefficients
 from sandfish.granular.rft3d_law import facet_law, lateral_coefficient
-from sandfish.validation import check_in_range
+from sandfish.validation import check_in_range, check_surface
 
 __all__ = [
     "exposed_fraction",
@@ -177,10 +177,7 @@ class Rft3dForce:
         self.medium = medium
         self.zeta = medium.zeta
         self.coefficients: RftCoefficients = medium.coefficients
-        z = z_surface
-        if isinstance(z, bool) or not isinstance(z, numbers.Real) or not math.isfinite(z):
-            raise ValueError(f"z_surface must be a finite height in m, got {z_surface!r}")
-        self.z_surface = float(z)
+        self.z_surface = check_surface(z_surface)
         for name, value in (("v_eps", v_eps), ("stick", stick)):
             if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
                 raise ValueError(f"{name} must be a number (m/s, m), got {value!r}")

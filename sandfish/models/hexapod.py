@@ -33,6 +33,7 @@ import numbers
 import numpy as np
 
 from sandfish.models.mjcf import GRANULAR_GEOM_GROUP
+from sandfish.validation import check_surface
 
 __all__ = ["hexapod_xml", "TRIPOD_A", "TRIPOD_B", "HEXAPOD_DEFAULTS", "home_torso_height",
            "leg_arc", "buehler_angle", "tripod_offsets", "SWEEP", "DUTY"]
@@ -157,9 +158,7 @@ def hexapod_xml(torso_size=HEXAPOD_DEFAULTS["torso_size"],
     kv = _positive("kv", kv, 1e6)
     torque_limit = _positive("torque_limit", torque_limit, 1e3)
     timestep = _positive("timestep", timestep, 1e-2)
-    if (isinstance(z_surface, bool) or not isinstance(z_surface, numbers.Real)
-            or not math.isfinite(z_surface)):
-        raise ValueError(f"z_surface must be a finite height (m), got {z_surface!r}")
+    z_surface = check_surface(z_surface)
     n = int(arc_capsules)
     arc = leg_arc(leg_length, float(arc_angle), n)  # leg frame: x forward, z up, hip at 0
     capsule_mass = leg_mass / n

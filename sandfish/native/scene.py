@@ -21,7 +21,7 @@ from sandfish.granular.force import DEFAULT_GROUP, check_group
 from sandfish.granular.rft3d_force import RESOLUTION_MAX, STICK_MAX
 from sandfish.media import Medium, get_medium
 from sandfish.native.loader import PLUGIN_NAME, library
-from sandfish.validation import check_in_range
+from sandfish.validation import check_in_range, check_surface
 
 __all__ = ["INSTANCE_NAME", "LAWS", "plugin_attributes", "add_plugin", "granular_xml",
            "granular_model"]
@@ -89,9 +89,7 @@ def plugin_attributes(medium: Medium | str, z_surface: float, v_eps: float = DEF
     med = get_medium(medium)
     if law not in LAWS:
         raise ValueError(f"law must be one of {', '.join(LAWS)}, got {law!r}")
-    z = float(z_surface)
-    if not math.isfinite(z):
-        raise ValueError(f"z_surface must be a finite height in m, got {z_surface!r}")
+    z = check_surface(z_surface)
     v = float(check_in_range("v_eps", v_eps, V_EPS_MIN, math.inf, unit="m/s"))
     group = check_group(group)
     if law == "rft3d":
