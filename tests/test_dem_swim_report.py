@@ -127,7 +127,16 @@ def test_a_check_is_reported_against_its_own_run(tmp_path):
     result(tmp_path / "runs" / check.base)
     result(tmp_path / "checks" / check.name, eta=0.49, grains=2000, bed_margin=1.5)
     result(tmp_path / "checks" / "not-a-check", eta=0.1)  # a folder no check names
-    (row,) = measure_checks(tmp_path / "checks", tmp_path / "runs")
+    # a check against another check: compared with that check's run, not the point's
+    second = next(c for c in CHECKS if c.against is not None)
+    result(tmp_path / "checks" / second.name, eta=0.45)
+    assert [r["name"] for r in measure_checks(tmp_path / "checks", tmp_path / "runs")] == [
+        check.name]  # (the check it is against is not run yet)
+    result(tmp_path / "checks" / second.against, eta=0.48)
+    rows = {r["name"]: r for r in measure_checks(tmp_path / "checks", tmp_path / "runs")}
+    assert rows[second.name]["base"] == second.against
+    assert rows[second.name]["eta_change"] == pytest.approx(0.45 / 0.48 - 1.0)
+    row = rows[check.name]
     assert row["name"] == check.name and row["bed_margin"] == 1.5
     assert row["eta_change"] == pytest.approx(0.49 / 0.5 - 1.0)
     assert row["base_grains"] == 1000 and row["rft_eta_change"] == 0.0

@@ -138,6 +138,8 @@ class Check:
     bed_margin: float = 1.0
     depth: float | None = None
     seed: int = 0
+    #: the check whose run this one is compared with (None: the base point's run)
+    against: str | None = None
 
     def point(self) -> Point:
         """The base point."""
@@ -158,6 +160,9 @@ CHECKS: tuple[Check, ...] = (
           "exchange interval halved (1e-4 s: five DEM steps)", exchange_interval=1e-4),
     Check("sandfish-tapered-lp-4hz-mujoco-half", "sandfish-tapered-lp-4hz",
           "MuJoCo step halved (5e-5 s: four substeps per exchange)", mujoco_dt=5e-5),
+    Check("sandfish-tapered-lp-4hz-mujoco-quarter", "sandfish-tapered-lp-4hz",
+          "MuJoCo step halved again (2.5e-5 s: eight substeps), against the half's",
+          mujoco_dt=2.5e-5, against="sandfish-tapered-lp-4hz-mujoco-half"),
     Check("sandfish-tapered-lp-4hz-bed-margin-1.5", "sandfish-tapered-lp-4hz",
           "every bed clearance x 1.5 (ahead, behind, sides, floor)", bed_margin=1.5),
     Check("sandfish-tapered-lp-4hz-depth-5cm", "sandfish-tapered-lp-4hz",
@@ -212,19 +217,22 @@ def open_run(point: Point | Check, out: Path, progress: bool = False):
 
 def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
                    runs_dir: Path | str = SWIM_RUNS) -> list[dict]:
-    """Each finished check in ``checks_dir`` beside its base run in ``runs_dir`` (folders
-    named after them; a run whose ``result.json`` says it is not complete is left out): both
-    etas (DEM and the RFT twin at the check's depth), the relative change, and the beds."""
+    """Each finished check in ``checks_dir`` beside its base run in ``runs_dir``, or the check
+    it is ``against`` in ``checks_dir`` (folders named after them; a run whose ``result.json``
+    says it is not complete is left out): both etas (DEM and the RFT twin at the check's
+    depth), the relative change, and the beds. ``base`` of a row names the run compared with."""
     rows = []
     for check in CHECKS:
-        path, base_path = (Path(checks_dir) / check.name / "result.json",
-                           Path(runs_dir) / check.base / "result.json")
+        path = Path(checks_dir) / check.name / "result.json"
+        base_path = (Path(runs_dir) / check.base if check.against is None
+                     else Path(checks_dir) / check.against) / "result.json"
         if not (path.is_file() and base_path.is_file()):
             continue
         run, base = json.loads(path.read_text()), json.loads(base_path.read_text())
         if not (run.get("complete", True) and base.get("complete", True)):
             continue
-        rows.append({"name": check.name, "base": check.base, "what": check.what,
+        rows.append({"name": check.name, "base": check.against or check.base,
+                     "what": check.what,
                      **{key: run[key] for key in (
                          "eta", "rft_eta", "grains", "footprint_m", "fill_height_m", "depth",
                          "dem_dt", "mujoco_dt", "exchange_interval", "wall_time_s",
