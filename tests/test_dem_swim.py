@@ -176,7 +176,7 @@ def test_paper_container_takes_no_margin():
 
 def test_coupling_numerics_refuse_a_fractional_exchange():
     with pytest.raises(ValueError, match="exchange_interval"):
-        CouplingNumerics(exchange_interval=1.05e-4).resolve(7e-5, 1e-4)
+        CouplingNumerics(exchange_interval=1.05e-4).resolve(7e-5)
 
 
 @pytest.fixture(scope="module")

@@ -81,7 +81,7 @@ from sandfish.swim import PoseRecorder, bare_body, servo_targets
 from sandfish.validation import check_in_range
 
 __all__ = ["BedSize", "MODES", "RELAX_TIME", "KNUCKLE_INSET", "WALL_CLEARANCE", "BedTooSmall",
-           "CouplingNumerics", "Coupling", "BedPlan", "swim_reach",
+           "COUPLING_MUJOCO_DT", "CouplingNumerics", "Coupling", "BedPlan", "swim_reach",
            "plan_bed", "segment_geoms", "insert_body", "packing_near_bodies", "DemSwim",
            "swim_dem", "mode_table", "drag_segment"]
 
@@ -149,22 +149,31 @@ _MEDIUM_BED = {"glass-3mm-lp": ("glass-3mm", "lp"), "glass-3mm-cp": ("glass-3mm"
                "plastic-6mm": ("plastic-6mm", "lp")}
 
 
+#: The coupling's largest MuJoCo step (s) where none is given. Measured on the tapered
+#: sandfish in LP at 4 Hz in user mode (docs/dem/swim-checks): from 1e-4 s (the RFT scenes'
+#: step) to 5e-5 s eta moved by -2.0 %, ten times the spread of one bed; from 5e-5 to 2.5e-5 s
+#: by +0.5 %. MuJoCo's share of a coupled run's wall time is within its noise at either.
+COUPLING_MUJOCO_DT = 5e-5
+
+
 @dataclasses.dataclass(frozen=True)
 class CouplingNumerics:
-    """Time steps of the coupling (s). ``dem_dt`` None: the preset's; ``mujoco_dt`` None: the
-    scenario's ``dt``; ``exchange_interval`` None: ten DEM steps. The exchange interval must be a
-    whole number of DEM steps; MuJoCo takes ceil(interval / mujoco_dt) equal substeps of it."""
+    """Time steps of the coupling (s). ``dem_dt`` None: the preset's; ``mujoco_dt`` None:
+    :data:`COUPLING_MUJOCO_DT`; ``exchange_interval`` None: ten DEM steps. The exchange
+    interval must be a whole number of DEM steps; MuJoCo takes ceil(interval / mujoco_dt) equal
+    substeps of it."""
 
     dem_dt: float | None = None
     mujoco_dt: float | None = None
     exchange_interval: float | None = None
 
-    def resolve(self, preset_dt: float, scenario_dt: float) -> tuple[float, int, int]:
-        """(dem_dt, DEM steps per exchange, MuJoCo substeps per exchange)."""
+    def resolve(self, preset_dt: float) -> tuple[float, int, int]:
+        """(dem_dt, DEM steps per exchange, MuJoCo substeps per exchange) with the DEM preset's
+        step ``preset_dt`` (s)."""
         dem_dt = float(preset_dt if self.dem_dt is None else self.dem_dt)
         if not (0.0 < dem_dt <= 1e-3):
             raise ValueError(f"dem_dt must lie in (0, 1e-3] s, got {self.dem_dt!r}")
-        mj_dt = float(scenario_dt if self.mujoco_dt is None else self.mujoco_dt)
+        mj_dt = float(COUPLING_MUJOCO_DT if self.mujoco_dt is None else self.mujoco_dt)
         if not (0.0 < mj_dt <= 1e-3):
             raise ValueError(f"mujoco_dt must lie in (0, 1e-3] s, got {self.mujoco_dt!r}")
         interval = 10 * dem_dt if self.exchange_interval is None else float(
@@ -533,7 +542,7 @@ class DemSwim:
         self.out = None if out is None else Path(out)
         sc = self.scenario
         preset = get_preset(self.plan.preset)
-        self.dem_dt, self.dem_steps, self.mj_substeps = numerics.resolve(preset.dt, sc.dt)
+        self.dem_dt, self.dem_steps, self.mj_substeps = numerics.resolve(preset.dt)
         self.numerics = numerics
         self.model = bare_body(sc)
         self.data = mujoco.MjData(self.model)
@@ -843,7 +852,7 @@ def drag_segment(bed: Bed, cfg, psi_deg: float, *, drive_gain: float = 1e4, mass
     model = _segment_model(rod.half_extents, psi, drive_gain, mass)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    dem_dt, n_dem, n_mj = numerics.resolve(system.dt, 1e-4)
+    dem_dt, n_dem, n_mj = numerics.resolve(system.dt)
     system.dt = dem_dt
     coupling = Coupling(model, data, system, segment_geoms(model), np.asarray(rod.center),
                         n_dem, n_mj, knuckles=False)
