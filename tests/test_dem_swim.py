@@ -18,6 +18,7 @@ import pytest
 
 from sandfish.cli import main as cli_main
 from sandfish.dem.coupled import (
+    BED_DECIMALS,
     MODES,
     BedTooSmall,
     CouplingNumerics,
@@ -147,13 +148,16 @@ def test_bed_margin_scales_every_clearance_and_keeps_the_body_where_it_was(mode)
     base, roomy = plan_bed(ROBOT, mode), plan_bed(ROBOT, mode, margin=1.5)
     size = MODES[mode]["robot"]
     lo, hi = np.array(base.shape_lo), np.array(base.shape_hi)
+    um = 10.0 ** -BED_DECIMALS  # the plan's box is rounded to it
     assert roomy.footprint[0] == pytest.approx(
-        hi[0] - lo[0] + swim_reach(ROBOT) + 1.5 * (size.ahead + size.behind))
-    assert roomy.footprint[1] == pytest.approx(hi[1] - lo[1] + 3.0 * size.side)
+        hi[0] - lo[0] + swim_reach(ROBOT) + 1.5 * (size.ahead + size.behind), abs=um)
+    assert roomy.footprint[1] == pytest.approx(hi[1] - lo[1] + 3.0 * size.side, abs=um)
+    for length in (*roomy.footprint, roomy.fill_height, *base.footprint, base.fill_height):
+        assert length == round(length, BED_DECIMALS)
     assert roomy.behind == pytest.approx(1.5 * size.behind)
     # the same depth below the surface, the floor farther below the body
     assert roomy.depth == base.depth
-    assert roomy.fill_height - base.fill_height == pytest.approx(0.5 * size.floor)
+    assert roomy.fill_height - base.fill_height == pytest.approx(0.5 * size.floor, abs=2 * um)
     volume = np.prod(roomy.footprint) * roomy.fill_height / (np.prod(base.footprint)
                                                              * base.fill_height)
     assert roomy.grains / base.grains == pytest.approx(volume, rel=1e-3)
@@ -169,7 +173,8 @@ def test_bed_margin_out_of_range_is_refused_by_name(margin, match):
 
 
 def test_paper_container_takes_no_margin():
-    assert plan_bed(ROBOT, "paper", margin=1.0).footprint == MODES["paper"]["robot"].container[:2]
+    assert plan_bed(ROBOT, "paper", margin=1.0).footprint == tuple(
+        round(v, BED_DECIMALS) for v in MODES["paper"]["robot"].container[:2])
     with pytest.raises(ValueError, match="margin must be 1 in the paper mode"):
         plan_bed(ROBOT, "paper", margin=1.5)
 

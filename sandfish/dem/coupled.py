@@ -80,10 +80,11 @@ from sandfish.scenario import Scenario, place_on_wave
 from sandfish.swim import PoseRecorder, bare_body, servo_targets
 from sandfish.validation import check_in_range
 
-__all__ = ["BedSize", "MODES", "RELAX_TIME", "KNUCKLE_INSET", "WALL_CLEARANCE", "BedTooSmall",
-           "COUPLING_MUJOCO_DT", "CouplingNumerics", "Coupling", "BedPlan", "swim_reach",
-           "plan_bed", "segment_geoms", "insert_body", "packing_near_bodies", "DemSwim",
-           "swim_dem", "mode_table", "drag_segment"]
+__all__ = ["BedSize", "MODES", "RELAX_TIME", "KNUCKLE_INSET", "WALL_CLEARANCE",
+           "BED_DECIMALS", "BedTooSmall", "EXCHANGE_DEM_STEPS", "COUPLING_MUJOCO_DT",
+           "CouplingNumerics", "Coupling", "BedPlan", "swim_reach", "plan_bed",
+           "segment_geoms", "insert_body", "packing_near_bodies", "DemSwim", "swim_dem",
+           "mode_table", "drag_segment"]
 
 RELAX_TIME = 0.01  # s, bed re-settling around the body held still (the rod drag's 10 ms)
 # Of the smallest grain radius: deeper than a resting grain's overlap on a face (~1e-5 m in
@@ -140,6 +141,9 @@ MODES: dict[str, dict[str, BedSize]] = {
               "robot": BedSize(container=(188 * _PD_6MM, 62 * _PD_6MM, 24 * _PD_6MM))},
 }
 
+#: Decimals (of a metre) a bed's footprint and fill height are rounded to by :func:`plan_bed`.
+BED_DECIMALS = 6
+
 #: The largest ``margin`` of :func:`plan_bed`: a user bed 4 times as roomy around the sandfish
 #: holds about 20 times its grains (the default's 132,000: already an hour a cycle here).
 MAX_BED_MARGIN = 4.0
@@ -148,6 +152,18 @@ MAX_BED_MARGIN = 4.0
 _MEDIUM_BED = {"glass-3mm-lp": ("glass-3mm", "lp"), "glass-3mm-cp": ("glass-3mm", "cp"),
                "plastic-6mm": ("plastic-6mm", "lp")}
 
+
+#: DEM steps per exchange where no interval is given. The exchange is explicit (each segment
+#: moves at a fixed velocity through the interval; MuJoCo then takes the interval's mean
+#: force), so a stiff contact against a light segment rings: the body's net force alternates
+#: sign every exchange when (contact stiffness) x interval^2 / (segment mass) passes 4.
+#: Measured on the tapered sandfish (16 g, 50 segments) in LP at 4 Hz, resumed at t = 0.39 s
+#: in its user bed: with 10 steps of 2e-5 s the net force alternated +-2.5 N from one exchange
+#: to the next (rms half-difference 2.54 N; the swimming force is ~0.2 N) and MuJoCo followed
+#: it (the body's momentum changed by the same); with 5 steps 0.15 N and no alternation. Eta
+#: hid it (-0.2 % between the two), the per-exchange force records did not. 4 steps leave
+#: (5/4)^2 = 1.6 times the stiffness margin of 5.
+EXCHANGE_DEM_STEPS = 4
 
 #: The coupling's largest MuJoCo step (s) where none is given. Measured on the tapered
 #: sandfish in LP at 4 Hz in user mode (docs/dem/swim-checks): from 1e-4 s (the RFT scenes'
@@ -159,7 +175,8 @@ COUPLING_MUJOCO_DT = 5e-5
 @dataclasses.dataclass(frozen=True)
 class CouplingNumerics:
     """Time steps of the coupling (s). ``dem_dt`` None: the preset's; ``mujoco_dt`` None:
-    :data:`COUPLING_MUJOCO_DT`; ``exchange_interval`` None: ten DEM steps. The exchange
+    :data:`COUPLING_MUJOCO_DT`; ``exchange_interval`` None: :data:`EXCHANGE_DEM_STEPS` DEM
+    steps. The exchange
     interval must be a whole number of DEM steps; MuJoCo takes ceil(interval / mujoco_dt) equal
     substeps of it."""
 
@@ -176,7 +193,7 @@ class CouplingNumerics:
         mj_dt = float(COUPLING_MUJOCO_DT if self.mujoco_dt is None else self.mujoco_dt)
         if not (0.0 < mj_dt <= 1e-3):
             raise ValueError(f"mujoco_dt must lie in (0, 1e-3] s, got {self.mujoco_dt!r}")
-        interval = 10 * dem_dt if self.exchange_interval is None else float(
+        interval = EXCHANGE_DEM_STEPS * dem_dt if self.exchange_interval is None else float(
             self.exchange_interval)
         n_dem = round(interval / dem_dt)
         if not (1 <= n_dem <= 100_000 and abs(n_dem * dem_dt - interval) <= 1e-9 * interval):
@@ -252,8 +269,21 @@ class Coupling:
         self.owner = np.concatenate([np.arange(m), kn + 1]).astype(int)
         self.exchanges = 0
         self.momentum_residual = 0.0  # N, largest |sum of body forces + grains' reaction|
+        # the ring of an unstable exchange (EXCHANGE_DEM_STEPS): the body's net horizontal
+        # force, its change from one exchange to the next (sum of |F_n - F_(n-1)|^2 / 4, N^2,
+        # over ``jitter_count`` pairs)
+        self.jitter_sum = 0.0
+        self.jitter_count = 0
         self.load = np.zeros((m, 6))
         self._centers = np.zeros((len(self.owner), 3))
+
+    @property
+    def net_force_jitter(self) -> float:
+        """rms over the exchanges of half the change of the body's net horizontal force from one
+        exchange to the next (N): the amplitude of a force that alternates sign every exchange
+        (an unstable exchange, :data:`EXCHANGE_DEM_STEPS`), else about 0.7 times the DEM's
+        noise on the net force; 0 before two exchanges."""
+        return math.sqrt(self.jitter_sum / self.jitter_count) if self.jitter_count else 0.0
 
     def segment_state(self) -> tuple[np.ndarray, ...]:
         """Centres (DEM frame), rotations, linear and angular velocities (world) of the DEM's
@@ -357,6 +387,10 @@ class Coupling:
         residual = float(np.linalg.norm(self.data.xfrc_applied[:, :3].sum(axis=0)
                                         + self.system.body_reaction))
         self.momentum_residual = max(self.momentum_residual, residual)
+        if self.exchanges > 0:
+            step = load[:, :2].sum(axis=0) - self.load[:, :2].sum(axis=0)
+            self.jitter_sum += 0.25 * float(step @ step)
+            self.jitter_count += 1
         for _ in range(self.mujoco_substeps):
             if control is not None:
                 self.data.ctrl[:] = control(self.data.time)
@@ -456,6 +490,10 @@ def plan_bed(scenario: Scenario, mode: str, depth: float | None = None,
     if not (half_h < depth < fill - half_h):
         raise ValueError(f"depth must keep the body in the bed: {half_h:.4g} < depth < "
                          f"{fill - half_h:.4g} m, got {depth!r}")
+    # the box to the micrometre (a 3000th of a 3 mm grain): the footprint is a sum over the
+    # body's shape and reach whose last bit moved when the order of its terms did (a code
+    # change made a 1-ulp wider robot bed, so a new key and a new 16-minute pour)
+    fx, fy, fill = (round(float(v), BED_DECIMALS) for v in (fx, fy, fill))
     n = grains_for(get_preset(preset), (fx, fy), fill, PACKINGS[packing])
     return BedPlan(preset, packing, (fx, fy), float(fill), depth, n, tuple(map(float, lo)),
                    tuple(map(float, hi)), float(behind))
@@ -674,6 +712,7 @@ class DemSwim:
             with open(tmp, "wb") as fh:
                 np.savez(fh, mj_state=state, sample=self.sample, exchanges=c.exchanges,
                          momentum_residual=c.momentum_residual, offset=c.offset, load=c.load,
+                         jitter_sum=c.jitter_sum, jitter_count=c.jitter_count,
                          surface_z=self.surface_z, removed=self.removed,
                          packing_near_body=self.packing_near_body,
                          bed_volume_fraction=self.bed_volume_fraction, wall_time_s=wall,
@@ -693,7 +732,8 @@ class DemSwim:
             raise ValueError(f"{self.out} holds a run of another setup ({str(data['setup'])}); "
                              f"pass another out (or resume=False)")
         missing = [key for key in (*(f"pose_{k}" for k in self.recorder.rec),
-                                   *(f"seg_{k}" for k in self.records)) if key not in data]
+                                   *(f"seg_{k}" for k in self.records), "jitter_sum",
+                                   "jitter_count") if key not in data]
         if missing:
             raise ValueError(f"{self.out}: run.npz lacks {', '.join(missing)} (written by an "
                              "older sandfish): pass another out (or resume=False)")
@@ -708,6 +748,8 @@ class DemSwim:
                                  self.dem_steps, self.mj_substeps)
         self.coupling.exchanges = int(data["exchanges"])
         self.coupling.momentum_residual = float(data["momentum_residual"])
+        self.coupling.jitter_sum = float(data["jitter_sum"])
+        self.coupling.jitter_count = int(data["jitter_count"])
         self.coupling.load = data["load"]
         self.sample = int(data["sample"])
         self.surface_z = float(data["surface_z"])
@@ -745,6 +787,7 @@ class DemSwim:
                  "dem_steps_with_bed": int(self.system.steps),
                  "exchanges": int(c.exchanges), "wall_time_s": wall,
                  "momentum_residual": float(c.momentum_residual),
+                 "net_force_jitter": c.net_force_jitter,
                  "packing_near_body": float(self.packing_near_body),
                  "bed_volume_fraction": float(self.bed_volume_fraction),
                  "grains_removed": int(self.removed), "depth": float(self.plan.depth),

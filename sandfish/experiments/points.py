@@ -158,7 +158,8 @@ _DEM_SWIM_PARAMS = {
                             "sandfish.dem.coupled.plan_bed)"),
 }
 # what the coupled run reports beside the swimming metrics
-_DEM_EXTRA = ("grains", "steps", "exchanges", "momentum_residual", "packing_near_body",
+_DEM_EXTRA = ("grains", "steps", "exchanges", "momentum_residual", "net_force_jitter",
+              "packing_near_body",
               "bed_volume_fraction", "grains_removed", "depth", "dem_dt", "mujoco_dt",
               "exchange_interval", "bed_margin")
 
