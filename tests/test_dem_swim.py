@@ -23,6 +23,7 @@ from sandfish.dem.coupled import (
     BedTooSmall,
     CouplingNumerics,
     DemSwim,
+    RingMeter,
     drag_segment,
     mode_table,
     plan_bed,
@@ -208,9 +209,21 @@ def test_robot_swims_forward_momentum_every_exchange(robot_bed, tmp_path):
     # momentum: what the body gets (xfrc_applied) is minus what its segments put on the grains
     # at every exchange (largest residual over the run; measured 1.2e-14 N on ~1 N loads)
     assert extra["momentum_residual"] < 1e-11, extra["momentum_residual"]
-    assert extra["exchanges"] == 715
-    # forward along +x (measured: 4.35 cm in half a cycle, eta 0.424; the RFT on the same
-    # Scenario, sandfish.swim.simulate: 0.589)
+    # every sample runs whole exchanges until MuJoCo's time (summed substep by substep, as
+    # mj_step does) reaches the sample's end
+    t, exchanges, sample_dt = 0.0, 0, ROBOT.duration / ROBOT.n_samples
+    for k in range(1, ROBOT.n_samples + 1):
+        while t < k * sample_dt - 1e-12:
+            for _ in range(run.mj_substeps):
+                t += run.model.opt.timestep
+            exchanges += 1
+    assert extra["exchanges"] == exchanges
+    # the exchange does not ring (EXCHANGE_DEM_STEPS): the net force's change from one exchange
+    # to the next stays well below the net force itself (measured: 0.059 N against 0.52 N)
+    net = np.linalg.norm(run.segment_records()["force"][..., :2].sum(axis=1), axis=-1)
+    assert 0.0 < extra["net_force_jitter"] < 0.5 * np.sqrt(np.mean(net ** 2))
+    # forward along +x (measured with 10-step exchanges: 4.35 cm in half a cycle, eta 0.424;
+    # the RFT on the same Scenario, sandfish.swim.simulate: 0.589)
     assert res.com[-1, 0] - res.com[0, 0] > 0.01
     assert math.isfinite(res.eta) and 0.05 < res.eta < 1.0, res.eta
     rec = run.segment_records()
@@ -469,3 +482,32 @@ def test_a_grain_resting_on_the_body_over_its_joints_is_one_contact():
     lateral = [np.abs(load[:, 1]).sum() for load in loads]
     assert lateral[1] > 0.5 * len(xs_side) * 1e-3
     np.testing.assert_allclose(lateral[0], lateral[1], rtol=1e-12)
+
+
+def test_ring_meter_measures_a_force_that_alternates_every_exchange():
+    # the ring of the explicit exchange (sandfish.dem.coupled.EXCHANGE_DEM_STEPS): a force of
+    # +-A about any mean gives A, a constant force 0, and a resumed meter goes on exactly
+    amplitude, mean = np.array([1.5, -2.0]), np.array([0.3, 0.1])
+    meter = RingMeter()
+    assert meter.rms == 0.0
+    for n in range(41):
+        meter.add(mean + (-1) ** n * amplitude)
+    assert meter.rms == pytest.approx(np.linalg.norm(amplitude), rel=1e-12)
+    steady = RingMeter()
+    for _ in range(5):
+        steady.add(mean)
+    assert steady.rms == 0.0
+    # DEM-like noise (rms s per component, uncorrelated): 0.5 sqrt(2) s per component
+    rng = np.random.default_rng(0)
+    noisy = RingMeter()
+    for _ in range(20_000):
+        noisy.add(rng.normal(0.0, 0.2, 2))
+    assert noisy.rms == pytest.approx(0.5 * math.sqrt(2) * 0.2 * math.sqrt(2), rel=0.02)
+    half = RingMeter()
+    for n in range(20):
+        half.add(mean + (-1) ** n * amplitude)
+    resumed = RingMeter.from_state(half.state())
+    for n in range(20, 41):
+        resumed.add(mean + (-1) ** n * amplitude)
+    assert resumed.rms == meter.rms and resumed.pairs == meter.pairs == 40
+    assert RingMeter.from_state(RingMeter().state()).last is None

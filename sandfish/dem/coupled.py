@@ -82,7 +82,7 @@ from sandfish.validation import check_in_range
 
 __all__ = ["BedSize", "MODES", "RELAX_TIME", "KNUCKLE_INSET", "WALL_CLEARANCE",
            "BED_DECIMALS", "BedTooSmall", "EXCHANGE_DEM_STEPS", "COUPLING_MUJOCO_DT",
-           "CouplingNumerics", "Coupling", "BedPlan", "swim_reach", "plan_bed",
+           "CouplingNumerics", "RingMeter", "Coupling", "BedPlan", "swim_reach", "plan_bed",
            "segment_geoms", "insert_body", "packing_near_bodies", "DemSwim", "swim_dem",
            "mode_table", "drag_segment"]
 
@@ -219,6 +219,45 @@ def segment_geoms(model) -> np.ndarray:
     return np.array(ids)
 
 
+class RingMeter:
+    """The ring of an explicit exchange (:data:`EXCHANGE_DEM_STEPS`) in a force that arrives
+    once per exchange: :attr:`rms` is the rms over the exchanges of half its change from one
+    exchange to the next (N). A force alternating +-A every exchange gives A; a smooth force
+    about 0; the DEM's noise of rms s per component about 0.7 s (per component: 0.5 sqrt(2))."""
+
+    def __init__(self):
+        self.sum_sq = 0.0  # N^2: sum of |F_n - F_(n-1)|^2 / 4
+        self.pairs = 0
+        self.last: np.ndarray | None = None
+
+    def add(self, force) -> None:
+        """The force (N, any shape, the same every call) of the next exchange."""
+        force = np.array(force, dtype=float)
+        if self.last is not None:
+            half_step = 0.5 * (force - self.last)
+            self.sum_sq += float(np.sum(half_step * half_step))
+            self.pairs += 1
+        self.last = force
+
+    @property
+    def rms(self) -> float:
+        """N; 0 before two forces."""
+        return math.sqrt(self.sum_sq / self.pairs) if self.pairs else 0.0
+
+    def state(self) -> np.ndarray:
+        """(sum_sq, pairs, last force...) for a checkpoint (:meth:`from_state`)."""
+        last = np.full(2, np.nan) if self.last is None else self.last.reshape(-1)
+        return np.concatenate([[self.sum_sq, self.pairs], last])
+
+    @classmethod
+    def from_state(cls, state) -> RingMeter:
+        meter = cls()
+        state = np.asarray(state, dtype=float)
+        meter.sum_sq, meter.pairs = float(state[0]), int(state[1])
+        meter.last = None if np.isnan(state[2:]).all() else state[2:].copy()
+        return meter
+
+
 class Coupling:
     """One MuJoCo model and one :class:`DemSystem`, exchanged every interval (module docstring).
 
@@ -269,21 +308,9 @@ class Coupling:
         self.owner = np.concatenate([np.arange(m), kn + 1]).astype(int)
         self.exchanges = 0
         self.momentum_residual = 0.0  # N, largest |sum of body forces + grains' reaction|
-        # the ring of an unstable exchange (EXCHANGE_DEM_STEPS): the body's net horizontal
-        # force, its change from one exchange to the next (sum of |F_n - F_(n-1)|^2 / 4, N^2,
-        # over ``jitter_count`` pairs)
-        self.jitter_sum = 0.0
-        self.jitter_count = 0
+        self.ring = RingMeter()  # of the body's net horizontal force, exchange to exchange
         self.load = np.zeros((m, 6))
         self._centers = np.zeros((len(self.owner), 3))
-
-    @property
-    def net_force_jitter(self) -> float:
-        """rms over the exchanges of half the change of the body's net horizontal force from one
-        exchange to the next (N): the amplitude of a force that alternates sign every exchange
-        (an unstable exchange, :data:`EXCHANGE_DEM_STEPS`), else about 0.7 times the DEM's
-        noise on the net force; 0 before two exchanges."""
-        return math.sqrt(self.jitter_sum / self.jitter_count) if self.jitter_count else 0.0
 
     def segment_state(self) -> tuple[np.ndarray, ...]:
         """Centres (DEM frame), rotations, linear and angular velocities (world) of the DEM's
@@ -387,10 +414,7 @@ class Coupling:
         residual = float(np.linalg.norm(self.data.xfrc_applied[:, :3].sum(axis=0)
                                         + self.system.body_reaction))
         self.momentum_residual = max(self.momentum_residual, residual)
-        if self.exchanges > 0:
-            step = load[:, :2].sum(axis=0) - self.load[:, :2].sum(axis=0)
-            self.jitter_sum += 0.25 * float(step @ step)
-            self.jitter_count += 1
+        self.ring.add(load[:, :2].sum(axis=0))
         for _ in range(self.mujoco_substeps):
             if control is not None:
                 self.data.ctrl[:] = control(self.data.time)
@@ -712,7 +736,7 @@ class DemSwim:
             with open(tmp, "wb") as fh:
                 np.savez(fh, mj_state=state, sample=self.sample, exchanges=c.exchanges,
                          momentum_residual=c.momentum_residual, offset=c.offset, load=c.load,
-                         jitter_sum=c.jitter_sum, jitter_count=c.jitter_count,
+                         ring=c.ring.state(),
                          surface_z=self.surface_z, removed=self.removed,
                          packing_near_body=self.packing_near_body,
                          bed_volume_fraction=self.bed_volume_fraction, wall_time_s=wall,
@@ -732,8 +756,8 @@ class DemSwim:
             raise ValueError(f"{self.out} holds a run of another setup ({str(data['setup'])}); "
                              f"pass another out (or resume=False)")
         missing = [key for key in (*(f"pose_{k}" for k in self.recorder.rec),
-                                   *(f"seg_{k}" for k in self.records), "jitter_sum",
-                                   "jitter_count") if key not in data]
+                                   *(f"seg_{k}" for k in self.records), "ring")
+                   if key not in data]
         if missing:
             raise ValueError(f"{self.out}: run.npz lacks {', '.join(missing)} (written by an "
                              "older sandfish): pass another out (or resume=False)")
@@ -748,8 +772,7 @@ class DemSwim:
                                  self.dem_steps, self.mj_substeps)
         self.coupling.exchanges = int(data["exchanges"])
         self.coupling.momentum_residual = float(data["momentum_residual"])
-        self.coupling.jitter_sum = float(data["jitter_sum"])
-        self.coupling.jitter_count = int(data["jitter_count"])
+        self.coupling.ring = RingMeter.from_state(data["ring"])
         self.coupling.load = data["load"]
         self.sample = int(data["sample"])
         self.surface_z = float(data["surface_z"])
@@ -787,7 +810,7 @@ class DemSwim:
                  "dem_steps_with_bed": int(self.system.steps),
                  "exchanges": int(c.exchanges), "wall_time_s": wall,
                  "momentum_residual": float(c.momentum_residual),
-                 "net_force_jitter": c.net_force_jitter,
+                 "net_force_jitter": c.ring.rms,
                  "packing_near_body": float(self.packing_near_body),
                  "bed_volume_fraction": float(self.bed_volume_fraction),
                  "grains_removed": int(self.removed), "depth": float(self.plan.depth),
