@@ -48,8 +48,8 @@ def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
     _fake_run(tmp_path / "sandfish-tapered-lp-4hz", by_name["sandfish-tapered-lp-4hz"], 0.05,
               0.55 * 4.0, 1)
     _fake_run(tmp_path / "c", by_name["sandfish-tapered-cp-4hz"], 0.05, 0.55 * 4.0, 2)
-    check = report_module.CHECKS[0]
-    assert check.base == "sandfish-tapered-lp-4hz"
+    check = next(c for c in report_module.CHECKS
+                 if c.base == "sandfish-tapered-lp-4hz" and c.against is None)
     _fake_run(tmp_path / "checks" / check.name, by_name[check.base], 0.05, 0.54 * 4.0, 3)
     report = measure(tmp_path, root=tmp_path, checks_dir=tmp_path / "checks")
     (row,) = report["checks"]  # the check's run is not a run of the table
@@ -119,24 +119,25 @@ def test_a_check_is_reported_against_its_own_run(tmp_path):
                 "packing_near_body": 0.54}
         (folder / "result.json").write_text(json.dumps({**base, **values}))
 
-    check = next(c for c in CHECKS if c.bed_margin != 1.0)
+    check = next(c for c in CHECKS if c.against is None)  # against its point's run
     assert check.point().name == check.base
     assert check.scenario() == check.point().scenario()
     reseeded = next(c for c in CHECKS if c.seed != 0)
     assert reseeded.scenario() == reseeded.point().scenario().replace(seed=reseeded.seed)
     result(tmp_path / "runs" / check.base)
-    result(tmp_path / "checks" / check.name, eta=0.49, grains=2000, bed_margin=1.5)
+    result(tmp_path / "checks" / check.name, eta=0.49, grains=2000)
     result(tmp_path / "checks" / "not-a-check", eta=0.1)  # a folder no check names
     # a check against another check: compared with that check's run, not the point's
-    second = next(c for c in CHECKS if c.against is not None)
-    result(tmp_path / "checks" / second.name, eta=0.45)
+    second = next(c for c in CHECKS if c.bed_margin != 1.0)
+    assert second.against is not None and second.against != check.name
+    result(tmp_path / "checks" / second.name, eta=0.45, bed_margin=1.5)
     assert [r["name"] for r in measure_checks(tmp_path / "checks", tmp_path / "runs")] == [
         check.name]  # (the check it is against is not run yet)
     result(tmp_path / "checks" / second.against, eta=0.48)
     rows = {r["name"]: r for r in measure_checks(tmp_path / "checks", tmp_path / "runs")}
-    assert rows[second.name]["base"] == second.against
+    assert rows[second.name]["base"] == second.against and rows[second.name]["bed_margin"] == 1.5
     assert rows[second.name]["eta_change"] == pytest.approx(0.45 / 0.48 - 1.0)
     row = rows[check.name]
-    assert row["name"] == check.name and row["bed_margin"] == 1.5
+    assert row["name"] == check.name and row["bed_margin"] == 1.0
     assert row["eta_change"] == pytest.approx(0.49 / 0.5 - 1.0)
     assert row["base_grains"] == 1000 and row["rft_eta_change"] == 0.0

@@ -26,7 +26,8 @@ same depth (:func:`sandfish.swim.simulate`), which split the RFT's overshoot int
 
 and, per segment, the DEM force against the RFT's in the same state (magnitude ratio, the
 angles of both from -v: :class:`sandfish.dem.swim_law.SwimLaw`). The :data:`CHECKS` are runs
-of a point with one thing changed (a step halved, the bed widened, the depth), committed in
+of a point with one thing changed (a step halved or doubled, the bed widened, the depth,
+another pour of the bed, the DEM step perturbed by 1e-6: the floor of one bed), committed in
 ``docs/dem/swim-checks/`` and reported beside their point's run (:func:`measure_checks`). Where the
 tapered sandfish has runs at two frequencies, eta also comes from the slope of v_x / lambda
 against f, as the paper measured it (section 2).
@@ -122,8 +123,8 @@ POINTS: tuple[Point, ...] = (
 @dataclasses.dataclass(frozen=True)
 class Check:
     """A run of point ``base`` of :data:`POINTS` with one thing of the coupling or the bed
-    changed (``what`` says which): the DEM step, the MuJoCo step or the exchange interval
-    (s; None: the run's default), the bed's clearances times ``bed_margin``, the body's
+    changed (``what`` says which): the DEM step or the MuJoCo step (s), the DEM steps per
+    exchange (None: the run's default), the bed's clearances times ``bed_margin``, the body's
     ``depth`` (m; None: the model's burial depth), or the bed's ``seed`` (another pour of the
     same bed). Its eta against the base run's tells whether the numbers of the table are
     converged, free of the walls, how they depend on depth, and how far another bed moves
@@ -134,7 +135,8 @@ class Check:
     what: str
     dem_dt: float | None = None
     mujoco_dt: float | None = None
-    exchange_interval: float | None = None
+    #: DEM steps per exchange (None: the coupling's default)
+    exchange_steps: int | None = None
     bed_margin: float = 1.0
     depth: float | None = None
     seed: int = 0
@@ -150,30 +152,56 @@ class Check:
         return self.point().scenario().replace(seed=self.seed)
 
 
-# The tapered sandfish in LP at 4 Hz, the table's cheapest sandfish run, with the coupling's
-# steps halved (exchanges of ten DEM steps of the glass preset's 2e-5 s; MuJoCo's 1e-4 s, two
-# substeps per exchange), its bed's every clearance 1.5 times as wide (side walls 4.5 cm from
-# the body's sway, 4.5 cm of grains under it), at 5 cm instead of 7.6 cm below the surface, in
-# a bed poured from another seed, and with its DEM step perturbed.
+# Per point of the table: the exchange of the earlier default, 10 DEM steps (on the sandfish it
+# rang: sandfish.dem.coupled.EXCHANGE_DEM_STEPS), at the MuJoCo step of the table and at the
+# earlier 1e-4 s (the RFT scenes' step; the first table ran at both). The tapered sandfish in
+# LP at 4 Hz, the table's cheapest sandfish run, with its exchange halved (2 DEM steps) and
+# quartered (1), at 2 steps with its DEM step perturbed (the floor of one bed there); at
+# 10-step exchanges with the MuJoCo step halved (2.5e-5 s); and, at 10-step exchanges and the
+# MuJoCo step 1e-4 s (measured before either default changed; what they change is compared
+# with that run): 5-step exchanges, every clearance of its bed 1.5 times as wide (side walls
+# 4.5 cm from the body's sway, 4.5 cm of grains under it), the body at 5 cm instead of 7.6 cm
+# below the surface, a bed poured from another seed, and its DEM step perturbed.
+_EX10_1E4 = "sandfish-tapered-lp-4hz-exchange-10-mujoco-1e-4"
 CHECKS: tuple[Check, ...] = (
+    *(check for p in POINTS for check in (
+        Check(f"{p.name}-exchange-10", p.name,
+              "exchange of 10 DEM steps (the earlier default)", exchange_steps=10),
+        Check(f"{p.name}-exchange-10-mujoco-1e-4", p.name,
+              "MuJoCo step doubled (1e-4 s), at 10-step exchanges", mujoco_dt=1e-4,
+              exchange_steps=10, against=f"{p.name}-exchange-10"))),
     Check("sandfish-tapered-lp-4hz-exchange-half", "sandfish-tapered-lp-4hz",
-          "exchange interval halved (1e-4 s: five DEM steps)", exchange_interval=1e-4),
+          "exchange interval halved (2 DEM steps)", exchange_steps=2),
+    Check("sandfish-tapered-lp-4hz-exchange-quarter", "sandfish-tapered-lp-4hz",
+          "exchange interval quartered (every DEM step)", exchange_steps=1),
+    Check("sandfish-tapered-lp-4hz-exchange-half-dem-dt-perturbed", "sandfish-tapered-lp-4hz",
+          "DEM step x (1 - 1e-6) at 2-step exchanges: the chaotic spread of one bed there",
+          exchange_steps=2, dem_dt=2e-5 * (1 - 1e-6),
+          against="sandfish-tapered-lp-4hz-exchange-half"),
     Check("sandfish-tapered-lp-4hz-mujoco-half", "sandfish-tapered-lp-4hz",
-          "MuJoCo step halved (5e-5 s: four substeps per exchange)", mujoco_dt=5e-5),
-    Check("sandfish-tapered-lp-4hz-mujoco-quarter", "sandfish-tapered-lp-4hz",
-          "MuJoCo step halved again (2.5e-5 s: eight substeps), against the half's",
-          mujoco_dt=2.5e-5, against="sandfish-tapered-lp-4hz-mujoco-half"),
+          "MuJoCo step halved (2.5e-5 s), at 10-step exchanges", mujoco_dt=2.5e-5,
+          exchange_steps=10, against="sandfish-tapered-lp-4hz-exchange-10"),
+    Check("sandfish-tapered-lp-4hz-exchange-5-mujoco-1e-4", "sandfish-tapered-lp-4hz",
+          "exchange of 5 DEM steps instead of 10, at the MuJoCo step 1e-4 s", mujoco_dt=1e-4,
+          exchange_steps=5, against=_EX10_1E4),
     Check("sandfish-tapered-lp-4hz-bed-margin-1.5", "sandfish-tapered-lp-4hz",
-          "every bed clearance x 1.5 (ahead, behind, sides, floor)", bed_margin=1.5),
+          "every bed clearance x 1.5 (ahead, behind, sides, floor), at 10-step exchanges and "
+          "the MuJoCo step 1e-4 s", mujoco_dt=1e-4, exchange_steps=10, bed_margin=1.5,
+          against=_EX10_1E4),
     Check("sandfish-tapered-lp-4hz-depth-5cm", "sandfish-tapered-lp-4hz",
-          "body 5 cm below the surface (7.6 cm in the table)", depth=0.05),
+          "body 5 cm below the surface (7.6 cm in the table), at 10-step exchanges and the "
+          "MuJoCo step 1e-4 s", mujoco_dt=1e-4, exchange_steps=10, depth=0.05,
+          against=_EX10_1E4),
     Check("sandfish-tapered-lp-4hz-seed-1", "sandfish-tapered-lp-4hz",
-          "another bed: poured from seed 1 (0 in the table)", seed=1),
+          "another bed: poured from seed 1 (0 in the table), at 10-step exchanges and the "
+          "MuJoCo step 1e-4 s", mujoco_dt=1e-4, exchange_steps=10, seed=1, against=_EX10_1E4),
     # not a halving: the DEM step changed by one part in a million, how far two runs of the same
     # bed drift apart from a round-off-sized difference over the run (the floor under which a
     # check's change is not resolved; examples/dem_swim_convergence.py does the same in tiny)
     Check("sandfish-tapered-lp-4hz-dem-dt-perturbed", "sandfish-tapered-lp-4hz",
-          "DEM step x (1 - 1e-6): the chaotic spread of one bed", dem_dt=2e-5 * (1 - 1e-6)),
+          "DEM step x (1 - 1e-6): the chaotic spread of one bed, at 10-step exchanges and the "
+          "MuJoCo step 1e-4 s", mujoco_dt=1e-4, exchange_steps=10,
+          dem_dt=2e-5 * (1 - 1e-6), against=_EX10_1E4),
 )
 
 
@@ -206,10 +234,15 @@ def run_point(point: Point | Check, work: Path, progress: bool = True) -> Path:
 def open_run(point: Point | Check, out: Path, progress: bool = False):
     """The :class:`sandfish.dem.coupled.DemSwim` of ``point`` in folder ``out``: resumed from
     its checkpoint there, else from its bed there (or a new pour) at the insertion."""
-    from sandfish.dem.coupled import CouplingNumerics, DemSwim
+    from sandfish.dem.coupled import CouplingNumerics, DemSwim, plan_bed
+    from sandfish.dem.presets import get_preset
 
     if isinstance(point, Check):
-        numerics = CouplingNumerics(point.dem_dt, point.mujoco_dt, point.exchange_interval)
+        interval = None
+        if point.exchange_steps is not None:
+            dem_dt = point.dem_dt or get_preset(plan_bed(point.scenario(), "user").preset).dt
+            interval = point.exchange_steps * dem_dt
+        numerics = CouplingNumerics(point.dem_dt, point.mujoco_dt, interval)
         return DemSwim(point.scenario(), "user", depth=point.depth, margin=point.bed_margin,
                        numerics=numerics, out=out, progress=progress)
     return DemSwim(point.scenario(), "user", out=out, progress=progress)
@@ -238,6 +271,8 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
                          "dem_dt", "mujoco_dt", "exchange_interval", "wall_time_s",
                          "momentum_residual", "packing_near_body")},
                      "bed_margin": run.get("bed_margin", 1.0),
+                     "exchange_steps": round(run["exchange_interval"] / run["dem_dt"]),
+                     "net_force_jitter": run.get("net_force_jitter"),
                      "base_eta": base["eta"], "base_rft_eta": base["rft_eta"],
                      "base_grains": base["grains"],
                      "eta_change": run["eta"] / base["eta"] - 1.0,
@@ -316,6 +351,10 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
             "swim_law": law.as_dict(), "grains": result["grains"],
             "footprint_m": result["footprint_m"], "fill_height_m": result["fill_height_m"],
             "packing_near_body": result["packing_near_body"],
+            "mujoco_dt": result["mujoco_dt"],
+            "exchange_steps": round(result["exchange_interval"] / result["dem_dt"]),
+            # (runs before the coupling recorded its ring have none)
+            "net_force_jitter": result.get("net_force_jitter"),
             "bed_volume_fraction": result["bed_volume_fraction"],
             "wall_time_s": result["wall_time_s"], "steps": result["steps"],
             "momentum_residual": result["momentum_residual"],
@@ -395,13 +434,20 @@ def markdown(report: dict | None) -> list[str]:
            "law of the project's DEM rod drags (3 mm glass); and with the law refitted to the "
            "run's own segment forces (`sandfish.dem.swim_law`), its own and another run's.",
            "",
-           "| run | grains | wall (s) | DEM eta | paper | RFT, table S3 | RFT, sides x 0.5 "
-           "| RFT, DEM rod law | RFT, own swim law | sides factor fitted to DEM eta |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+           "Each run's coupling: its MuJoCo step, its DEM steps per exchange, and the "
+           "ring of the exchange (`net_force_jitter`: rms of half the change of the body's "
+           "net horizontal force from one exchange to the next; '-' for runs made before it "
+           "was recorded).", "",
+           "| run | grains | MuJoCo step (s) | DEM steps per exchange | ring (N) | wall (s) "
+           "| DEM eta | paper | RFT, table S3 | RFT, sides x 0.5 | RFT, DEM rod law "
+           "| RFT, own swim law | sides factor fitted to DEM eta |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for e in report["runs"]:
         paper_eta = paper_target(e["body"], e["shape"], e["medium"], e["n_segments"])
         paper = "-" if paper_eta is None else paper_eta.quote()
-        out.append(f"| {e['name']} | {e['grains']:,} | {e['wall_time_s']:.0f} | "
+        out.append(f"| {e['name']} | {e['grains']:,} | {e['mujoco_dt']:.2g} | "
+                   f"{e['exchange_steps']} | {_f(e['net_force_jitter'], 2)} | "
+                   f"{e['wall_time_s']:.0f} | "
                    f"{_f(e['eta'])} | {paper} | {_f(e['rft_eta'])} | "
                    f"{_f(e['rft_body_half_eta'])} | {_f(e['rft_dem_rod_eta'])} | "
                    f"{_f(e['rft_swim_law_eta'])} | {_f(e['body_scale'])} |")
@@ -443,14 +489,17 @@ def markdown(report: dict | None) -> list[str]:
                    f"{law['perp_ratio']:.2f}, {law['par_ratio']:.2f} | {law['cap_factor']:.2f} |")
     checks = report.get("checks", [])
     if checks:
-        out += ["", "### Checks: the coupling's steps, the bed's walls, the depth", "",
+        out += ["", "### Checks: the coupling's steps, the bed's walls, the depth, the spread "
+                "of beds", "",
                 "Each check is a table run with one thing changed, its eta against that run's "
-                "(the RFT twin at the check's depth beside it).", "",
-                "| check | of run | changed | grains | DEM eta | run's DEM eta | change "
-                "| RFT eta (change) |", "|---|---|---|---|---|---|---|---|"]
+                "or another check's (the RFT twin at the check's depth beside it); the spread "
+                "of beds (another pour, a DEM step changed by 1e-6) is the floor under which a "
+                "change is not resolved.", "",
+                "| check | of run | changed | grains | ring (N) | DEM eta | run's DEM eta "
+                "| change | RFT eta (change) |", "|---|---|---|---|---|---|---|---|---|"]
         for c in checks:
             out.append(f"| {c['name']} | {c['base']} | {c['what']} | {c['grains']:,} | "
-                       f"{_f(c['eta'])} | {_f(c['base_eta'])} | "
+                       f"{_f(c['net_force_jitter'], 2)} | {_f(c['eta'])} | {_f(c['base_eta'])} | "
                        f"{100 * c['eta_change']:+.1f} % | {_f(c['rft_eta'])} "
                        f"({100 * c['rft_eta_change']:+.1f} %) |")
     not_run = [*report["not_run"], *report.get("checks_not_run", [])]
