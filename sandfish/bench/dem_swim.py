@@ -4,10 +4,12 @@ The 7-segment robot swims on its gait at 1 Hz in the tiny 6 mm plastic bed (pour
 cached, as :mod:`sandfish.bench.dem` caches its bed). After the insertion, from the same
 state, blocks of exchanges are timed in interleaved rounds (best of rounds):
 
-* coupled: :meth:`sandfish.dem.coupled.Coupling.exchange` (the DEM's ten steps with the body's
-  boxes and knuckles, the loads into MuJoCo, MuJoCo's substeps, the poses back);
-* the DEM with the body but no MuJoCo (the same ten-step calls, the boxes moving as placed);
-* the bare DEM: the same grains with no body, in the same ten-step calls and in one call.
+* coupled: :meth:`sandfish.dem.coupled.Coupling.exchange` (the DEM's steps of one exchange,
+  :data:`sandfish.dem.coupled.EXCHANGE_DEM_STEPS`, with the body's boxes and knuckles, the
+  loads into MuJoCo, MuJoCo's substeps, the poses back);
+* the DEM with the body but no MuJoCo (the same calls of an exchange's steps, the boxes moving
+  as placed);
+* the bare DEM: the same grains with no body, in the same calls and in one call.
 
 Grain-steps per second of each, the coupling's cost as a ratio to the bare DEM, the wall time
 per simulated cycle, and the memory: the DEM's arrays, the body-contact history they hold, and
@@ -138,8 +140,8 @@ def run(quick: bool) -> list[Row]:
             "grain-steps/s", note),
         Row("dem_swim", "DEM with the body, no MuJoCo", rate("dem_with_body"),
             "grain-steps/s", note),
-        Row("dem_swim", "bare DEM, same ten-step calls", rate("bare_calls"), "grain-steps/s",
-            note),
+        Row("dem_swim", "bare DEM, same calls as an exchange's", rate("bare_calls"),
+            "grain-steps/s", note),
         Row("dem_swim", "bare DEM, one call", rate("bare_one_call"), "grain-steps/s", note),
         Row("dem_swim", "coupling cost: coupled / bare DEM (one call)",
             c["coupled"] / c["bare_one_call"], "x", "goal <= 1.15"),

@@ -407,7 +407,7 @@ class Coupling:
         their mean loads into MuJoCo, MuJoCo over the interval (``control(t)`` -> ctrl, or None
         for the controls as they are). Returns the loads (M x 6, N and N m, world frame)."""
         self.place_bodies()
-        self.system.step(self.dem_steps, keep_list=True)  # ten-step calls: keep the list
+        self.system.step(self.dem_steps, keep_list=True)  # short calls: keep the list
         load = self.segment_loads(self.system.body_load)
         self.apply(load)
         # what the body gets (xfrc_applied) against what its segments put on the grains
