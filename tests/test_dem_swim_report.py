@@ -141,3 +141,29 @@ def test_a_check_is_reported_against_its_own_run(tmp_path):
     assert row["name"] == check.name and row["bed_margin"] == 1.0
     assert row["eta_change"] == pytest.approx(0.49 / 0.5 - 1.0)
     assert row["base_grains"] == 1000 and row["rft_eta_change"] == 0.0
+
+
+def test_a_check_against_a_missing_check_uses_the_table_run_that_ran_as_it(tmp_path):
+    # the table's run of a point may be the run of the check another check is against (the
+    # earlier default's): then that run is the one compared with, and only then
+    from sandfish.experiments.dem_swim_report import CHECKS, measure_checks
+
+    check = next(c for c in CHECKS if c.name == "sandfish-tapered-lp-2hz-exchange-10-mujoco-1e-4")
+    assert check.against == "sandfish-tapered-lp-2hz-exchange-10"
+
+    def result(folder, **values):
+        folder.mkdir(parents=True, exist_ok=True)
+        base = {"eta": 0.5, "rft_eta": 0.68, "grains": 1000, "footprint_m": [0.3, 0.1],
+                "fill_height_m": 0.11, "depth": 0.076, "dem_dt": 2e-5, "mujoco_dt": 1e-4,
+                "exchange_interval": 2e-4, "wall_time_s": 10.0, "momentum_residual": 1e-14,
+                "packing_near_body": 0.54}
+        (folder / "result.json").write_text(json.dumps({**base, **values}))
+
+    result(tmp_path / "checks" / check.name, eta=0.51)
+    # the table's run at 4-step exchanges (the default): not the run it is against
+    result(tmp_path / "runs" / check.base, eta=0.5, mujoco_dt=4e-5, exchange_interval=8e-5)
+    assert measure_checks(tmp_path / "checks", tmp_path / "runs") == []
+    # at 10-step exchanges and MuJoCo substeps of 5e-5 s: it is
+    result(tmp_path / "runs" / check.base, eta=0.5, mujoco_dt=5e-5, exchange_interval=2e-4)
+    (row,) = measure_checks(tmp_path / "checks", tmp_path / "runs")
+    assert row["base"] == check.base and row["eta_change"] == pytest.approx(0.51 / 0.5 - 1.0)

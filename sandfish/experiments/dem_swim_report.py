@@ -38,6 +38,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import shutil
 import sys
 import time
@@ -255,16 +256,23 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
     says it is not complete is left out): both etas (DEM and the RFT twin at the check's
     depth), the relative change, and the beds. ``base`` of a row names the run compared with."""
     rows = []
+    by_name = {c.name: c for c in CHECKS}
     for check in CHECKS:
         path = Path(checks_dir) / check.name / "result.json"
         base_path = (Path(runs_dir) / check.base if check.against is None
                      else Path(checks_dir) / check.against) / "result.json"
+        table_run = Path(runs_dir) / check.base / "result.json"
+        if (check.against is not None and not base_path.is_file() and table_run.is_file()
+                and _ran_as(json.loads(table_run.read_text()), by_name[check.against])):
+            base_path = table_run  # the table's run is the one it is against
         if not (path.is_file() and base_path.is_file()):
             continue
         run, base = json.loads(path.read_text()), json.loads(base_path.read_text())
         if not (run.get("complete", True) and base.get("complete", True)):
             continue
-        rows.append({"name": check.name, "base": check.against or check.base,
+        rows.append({"name": check.name,
+                     "base": check.base if base_path == table_run else (
+                         check.against or check.base),
                      "what": check.what,
                      **{key: run[key] for key in (
                          "eta", "rft_eta", "grains", "footprint_m", "fill_height_m", "depth",
@@ -278,6 +286,21 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
                      "eta_change": run["eta"] / base["eta"] - 1.0,
                      "rft_eta_change": run["rft_eta"] / base["rft_eta"] - 1.0})
     return rows
+
+
+def _ran_as(result: dict, check: Check) -> bool:
+    """Whether the run of ``result`` (a table run) has the coupling of ``check``: its DEM steps
+    per exchange and MuJoCo step (the coupling's defaults where the check gives none), the
+    preset's DEM step, the model's depth, bed margin 1 and seed 0."""
+    from sandfish.dem.coupled import COUPLING_MUJOCO_DT, EXCHANGE_DEM_STEPS
+
+    steps = check.exchange_steps or EXCHANGE_DEM_STEPS
+    mujoco_dt = check.mujoco_dt or COUPLING_MUJOCO_DT
+    substeps = math.ceil(steps * result["dem_dt"] / mujoco_dt - 1e-9)
+    return (check.dem_dt is None and check.depth is None and check.bed_margin == 1.0
+            and check.seed == 0 and round(result["exchange_interval"] / result["dem_dt"]) == steps
+            and math.isclose(result["mujoco_dt"], result["exchange_interval"] / substeps,
+                             rel_tol=1e-9))
 
 
 def _point_of(result: dict) -> Point:
