@@ -262,8 +262,8 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
         base_path = (Path(runs_dir) / check.base if check.against is None
                      else Path(checks_dir) / check.against) / "result.json"
         table_run = Path(runs_dir) / check.base / "result.json"
-        if (check.against is not None and not base_path.is_file() and table_run.is_file()
-                and _ran_as(json.loads(table_run.read_text()), by_name[check.against])):
+        if (check.against is not None and not base_path.is_file()
+                and _is_table_run(runs_dir, by_name[check.against])):
             base_path = table_run  # the table's run is the one it is against
         if not (path.is_file() and base_path.is_file()):
             continue
@@ -301,6 +301,13 @@ def _ran_as(result: dict, check: Check) -> bool:
             and check.seed == 0 and round(result["exchange_interval"] / result["dem_dt"]) == steps
             and math.isclose(result["mujoco_dt"], result["exchange_interval"] / substeps,
                              rel_tol=1e-9))
+
+
+def _is_table_run(runs_dir, check: Check) -> bool:
+    """Whether the table's run of the check's point (in ``runs_dir``) has the check's coupling
+    (:func:`_ran_as`): that run is the check's."""
+    path = Path(runs_dir) / check.base / "result.json"
+    return path.is_file() and _ran_as(json.loads(path.read_text()), check)
 
 
 def _point_of(result: dict) -> Point:
@@ -428,7 +435,10 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
     checked = {row["name"] for row in checks}
     return {"runs": entries, "eta_slope": slopes,
             "not_run": [p.name for p in POINTS if p.name not in done],
-            "checks": checks, "checks_not_run": [c.name for c in CHECKS if c.name not in checked],
+            "checks": checks,
+            # a check is not run unless its run is there, or the table's run is its run
+            "checks_not_run": [c.name for c in CHECKS if c.name not in checked
+                               and not _is_table_run(runs_dir, c)],
             "wall_time_s": time.perf_counter() - t0}
 
 
