@@ -158,17 +158,18 @@ _MEDIUM_BED = {"glass-3mm-lp": ("glass-3mm", "lp"), "glass-3mm-cp": ("glass-3mm"
 #: force), so a stiff contact against a light segment rings: the body's net force alternates
 #: sign every exchange when (contact stiffness) x interval^2 / (segment mass) passes 4.
 #: Measured on the tapered sandfish (16 g, 50 segments) in LP at 4 Hz, resumed at t = 0.39 s
-#: in its user bed: with 10 steps of 2e-5 s the net force alternated +-2.5 N from one exchange
-#: to the next (rms half-difference 2.54 N; the swimming force is ~0.2 N) and MuJoCo followed
-#: it (the body's momentum changed by the same); with 5 steps 0.15 N and no alternation. Eta
-#: hid it (-0.2 % between the two), the per-exchange force records did not. 4 steps leave
-#: (5/4)^2 = 1.6 times the stiffness margin of 5.
+#: in its user bed: with 10 steps of 2e-5 s the net force alternated by about 2.5 N from one
+#: exchange to the next (ring, :class:`RingMeter`, 2.60 N; the swimming force is a few tenths
+#: of a newton) and MuJoCo followed it (the body's momentum changed by the same); with 5 steps
+#: 0.20 N and no alternation. Eta hid it (-0.2 % between the two), the per-exchange force
+#: records did not. 4 steps leave (5/4)^2 = 1.6 times the stiffness margin of 5; the run of
+#: that point at 4 steps rang at 0.154 N (README, "The exchange's ring").
 EXCHANGE_DEM_STEPS = 4
 
-#: The coupling's largest MuJoCo step (s) where none is given. Measured on the tapered
-#: sandfish in LP at 4 Hz in user mode (docs/dem/swim-checks): from 1e-4 s (the RFT scenes'
-#: step) to 5e-5 s eta moved by -2.0 %, ten times the spread of one bed; from 5e-5 to 2.5e-5 s
-#: by +0.5 %. MuJoCo's share of a coupled run's wall time is within its noise at either.
+#: The coupling's largest MuJoCo step (s) where none is given. Measured in user mode at
+#: 10-step exchanges (docs/dem/swim-checks): between 1e-4 s (the RFT scenes' step) and 5e-5 s
+#: eta differed by 1.2-2.9 % on five points of the table, between 5e-5 and 2.5e-5 s by 0.5 %
+#: (the tapered sandfish in LP at 4 Hz). MuJoCo's share of a run's wall time is small at either.
 COUPLING_MUJOCO_DT = 5e-5
 
 
@@ -176,9 +177,8 @@ COUPLING_MUJOCO_DT = 5e-5
 class CouplingNumerics:
     """Time steps of the coupling (s). ``dem_dt`` None: the preset's; ``mujoco_dt`` None:
     :data:`COUPLING_MUJOCO_DT`; ``exchange_interval`` None: :data:`EXCHANGE_DEM_STEPS` DEM
-    steps. The exchange
-    interval must be a whole number of DEM steps; MuJoCo takes ceil(interval / mujoco_dt) equal
-    substeps of it."""
+    steps. The exchange interval must be a whole number of DEM steps; MuJoCo takes
+    ceil(interval / mujoco_dt) equal substeps of it."""
 
     dem_dt: float | None = None
     mujoco_dt: float | None = None
@@ -222,8 +222,8 @@ def segment_geoms(model) -> np.ndarray:
 class RingMeter:
     """The ring of an explicit exchange (:data:`EXCHANGE_DEM_STEPS`) in a force that arrives
     once per exchange: :attr:`rms` is the rms over the exchanges of half its change from one
-    exchange to the next (N). A force alternating +-A every exchange gives A; a smooth force
-    about 0; the DEM's noise of rms s per component about 0.7 s (per component: 0.5 sqrt(2))."""
+    exchange to the next (N). A force alternating +-A every exchange gives |A|; a smooth force
+    about 0; uncorrelated noise of rms s in each of k components s sqrt(k / 2)."""
 
     def __init__(self):
         self.sum_sq = 0.0  # N^2: sum of |F_n - F_(n-1)|^2 / 4
