@@ -30,7 +30,8 @@ import numpy as np
 
 from sandfish.bench import Row
 from sandfish.bench.dem import CACHE
-from sandfish.dem.coupled import DemSwim
+from sandfish.dem.bed import preparation_key
+from sandfish.dem.coupled import DemSwim, plan_bed
 from sandfish.dem.intruders import CONTACTS_PER_GRAIN
 from sandfish.scenario import Scenario
 
@@ -38,16 +39,25 @@ __all__ = ["coupling_cost", "coupling_cost_of", "run"]
 
 _SCENARIO = Scenario("robot", cycles=0.5, transient_cycles=0.0, samples_per_cycle=16,
                      frequency=1.0)
-_BED = CACHE / "bench-dem-swim-robot-tiny"
+
+
+def _cached_bed() -> Path:
+    """The cache folder of the tiny robot bed, named by the bed's key: a changed plan (its box,
+    grains or contact law) gets a new folder and a new pour instead of a refused checkpoint."""
+    plan = plan_bed(_SCENARIO, "tiny")
+    key = preparation_key(plan.preset, plan.packing, plan.footprint, plan.fill_height,
+                          _SCENARIO.seed)
+    return CACHE / f"bench-dem-swim-robot-tiny-{key}"
 
 
 def _inserted_run(folder: Path) -> DemSwim:
     """A fresh run in ``folder`` on the cached bed (poured on first use)."""
-    if not (_BED / "bed.npz").exists():
-        _BED.mkdir(parents=True, exist_ok=True)
-        DemSwim(_SCENARIO, "tiny", out=_BED)  # pours and seals the bed
+    bed = _cached_bed()
+    if not (bed / "bed.npz").exists():
+        bed.mkdir(parents=True, exist_ok=True)
+        DemSwim(_SCENARIO, "tiny", out=bed)  # pours and seals the bed
     for name in ("bed.npz", "bed.npz.json"):
-        shutil.copy(_BED / name, folder / name)
+        shutil.copy(bed / name, folder / name)
     return DemSwim(_SCENARIO, "tiny", out=folder)
 
 
