@@ -30,7 +30,6 @@ import numpy as np
 
 from sandfish.bench import Row
 from sandfish.bench.dem import CACHE
-from sandfish.dem.bed import preparation_key
 from sandfish.dem.coupled import DemSwim, plan_bed
 from sandfish.dem.intruders import CONTACTS_PER_GRAIN
 from sandfish.scenario import Scenario
@@ -44,10 +43,7 @@ _SCENARIO = Scenario("robot", cycles=0.5, transient_cycles=0.0, samples_per_cycl
 def _cached_bed() -> Path:
     """The cache folder of the tiny robot bed, named by the bed's key: a changed plan (its box,
     grains or contact law) gets a new folder and a new pour instead of a refused checkpoint."""
-    plan = plan_bed(_SCENARIO, "tiny")
-    key = preparation_key(plan.preset, plan.packing, plan.footprint, plan.fill_height,
-                          _SCENARIO.seed)
-    return CACHE / f"bench-dem-swim-robot-tiny-{key}"
+    return CACHE / f"bench-dem-swim-robot-tiny-{plan_bed(_SCENARIO, 'tiny').key(_SCENARIO.seed)}"
 
 
 def _inserted_run(folder: Path) -> DemSwim:

@@ -445,6 +445,11 @@ class BedPlan:
     shape_hi: tuple[float, float]
     behind: float
 
+    def key(self, seed: int) -> str:
+        """The key of this plan's bed poured from ``seed``
+        (:func:`sandfish.dem.bed.preparation_key`): a bed checkpoint is reused only for it."""
+        return preparation_key(self.preset, self.packing, self.footprint, self.fill_height, seed)
+
 
 def _shape_extent(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, float]:
     """(x, y) bounds of the body's footprint in the gait's t = 0 shape (MuJoCo frame, root at
@@ -647,8 +652,7 @@ class DemSwim:
     def _bed(self, resume: bool) -> Bed:
         p = self.plan
         bed_path = None if self.out is None else self.out / "bed.npz"
-        key = preparation_key(p.preset, p.packing, p.footprint, p.fill_height,
-                              self.scenario.seed)
+        key = p.key(self.scenario.seed)
         if resume and bed_path is not None and bed_path.exists():
             return load_bed(bed_path, key)  # refused, named, if prepared for another plan
         bed = pour_bed(p.preset, p.footprint, p.fill_height, p.packing, seed=self.scenario.seed,
