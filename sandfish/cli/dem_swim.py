@@ -30,9 +30,12 @@ def register_swim(sub) -> None:
                         "user): the larger-bed check that the walls do not matter")
     s.add_argument("--seed", type=int, default=0, help="bed seed")
     s.add_argument("--dem-dt", type=float, default=None, help="DEM step, s (preset's)")
-    s.add_argument("--mujoco-dt", type=float, default=None, help="largest MuJoCo step, s")
+    s.add_argument("--mujoco-dt", type=float, default=None,
+                   help="largest MuJoCo step, s (default sandfish.dem.coupled."
+                        "COUPLING_MUJOCO_DT)")
     s.add_argument("--exchange-interval", type=float, default=None,
-                   help="s between exchanges (default ten DEM steps)")
+                   help="s between exchanges (default sandfish.dem.coupled."
+                        "EXCHANGE_DEM_STEPS DEM steps)")
     s.add_argument("--stop-after", type=int, default=None,
                    help="stop after this many samples (resume later from --out)")
     s.add_argument("--no-resume", action="store_true", help="ignore checkpoints in --out")

@@ -116,7 +116,7 @@ def run(grains, nlist, box, rod, laws, stepping, nsteps, face_sum, bodies, slot_
     ``list_ref`` (N, 3): the positions at which ``nlist`` was built; with ``keep_list`` the
     list is kept on entry (rebuilt, as within the loop, once a grain has moved more than half
     the skin since then), else rebuilt on entry. Keeping it makes a run of many short calls
-    (the coupled body's exchanges of ten steps) cost what one long call does (measured: 40
+    (the coupled body's exchanges of a few steps) cost what one long call does (measured: 40
     calls of 10 steps rebuilding on entry cost 1.7-1.8x one call of 400 on the tiny rod-drag
     bed); the pairs are then summed in the order of the older build.
     Returns (neighbour-list builds, the NeighbourList, the positions it was built at) for the
