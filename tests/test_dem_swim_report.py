@@ -15,6 +15,7 @@ from sandfish.experiments.dem_swim_report import (
     POINTS,
     SIDES_FACTOR_MEDIUM,
     SWIM_LAW_MEDIUM,
+    eta_slopes,
     markdown,
     measure,
     paper_target,
@@ -80,6 +81,7 @@ def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
     assert entry["rft_dem_rod_eta"] is None  # no docs/dem medium under tmp_path
     (slope,) = report["eta_slope"]
     assert slope["eta_slope"] == pytest.approx(0.55)
+    assert slope["rft_eta_slope"] == pytest.approx(0.69)  # the fake twins' eta at both f
     assert "robot-n7" in report["not_run"]
     text = "\n".join(markdown(report))
     assert target("sim.eta_tapered").quote() in text and "sandfish-tapered-lp-4hz" in text
@@ -92,6 +94,27 @@ def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
     # and the sides' factor's medium, which swims at the run's DEM eta
     scaled = load_medium(tmp_path / "a" / SIDES_FACTOR_MEDIUM)
     assert simulate(sc2.replace(medium=scaled)).eta == pytest.approx(0.5, abs=2e-3)
+
+
+def _entry(name, body, shape, n_segments, frequency, v_over_lambda, rft_eta):
+    return {"name": name, "body": body, "shape": shape, "medium": "m", "n_segments": n_segments,
+            "a_over_lambda": 0.2, "frequency": frequency, "v_x": 0.2 * v_over_lambda,
+            "lambda": 0.2, "rft_eta": rft_eta}
+
+
+def test_eta_is_the_slope_of_v_over_lambda_against_f_per_body_and_n():
+    # v_x / lambda = 0.3 f + 0.1 (1/s): eta from the slope 0.3, not v_x / (f lambda) at any f;
+    # the RFT twins' eta 0.6 at every f is their slope
+    entries = [_entry("b", "robot", "box", 7, 2.0, 0.3 * 2.0 + 0.1, 0.6),
+               _entry("a", "robot", "box", 7, 0.5, 0.3 * 0.5 + 0.1, 0.6),
+               _entry("c", "robot", "box", 15, 2.0, 1.0, 0.6),  # one frequency: no slope
+               _entry("d", "sandfish", "tapered", 50, 4.0, 2.0, 0.7)]
+    (slope,) = eta_slopes(entries)
+    assert slope["body"] == "robot" and slope["n_segments"] == 7
+    assert slope["runs"] == ["a", "b"] and slope["frequencies"] == [0.5, 2.0]
+    assert slope["eta_slope"] == pytest.approx(0.3, rel=1e-12)
+    assert slope["rft_eta_slope"] == pytest.approx(0.6, rel=1e-12)
+    assert eta_slopes(entries[2:]) == []
 
 
 def test_paper_targets_of_the_table():

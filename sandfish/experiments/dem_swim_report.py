@@ -28,9 +28,10 @@ and, per segment, the DEM force against the RFT's in the same state (magnitude r
 angles of both from -v: :class:`sandfish.dem.swim_law.SwimLaw`). The :data:`CHECKS` are runs
 of a point with one thing changed (a step halved or doubled, the bed widened, the depth,
 another pour of the bed, the DEM step perturbed by 1e-6: the floor of one bed), committed in
-``docs/dem/swim-checks/`` and reported beside their point's run (:func:`measure_checks`). Where the
-tapered sandfish has runs at two frequencies, eta also comes from the slope of v_x / lambda
-against f, as the paper measured it (section 2).
+``docs/dem/swim-checks/`` and reported beside their point's run (:func:`measure_checks`). Where a
+body has runs at two frequencies (the sandfish at 2 and 4 Hz, the robot's N = 7 at 0.5 and 2 Hz),
+eta also comes from the slope of v_x / lambda against f, as the paper measured it (section 2,
+figure 5a: :func:`eta_slopes`).
 """
 
 from __future__ import annotations
@@ -56,8 +57,8 @@ from sandfish.targets import Target, target
 
 __all__ = ["POINTS", "CHECKS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_CHECKS", "SWIM_SUMMARY",
            "SWIM_LAW_MEDIUM", "SIDES_FACTOR_MEDIUM", "Point", "Check", "paper_target",
-           "run_point", "open_run", "measure", "measure_checks", "markdown", "load_report",
-           "main"]
+           "run_point", "open_run", "measure", "measure_checks", "eta_slopes", "markdown",
+           "load_report", "main"]
 
 #: Relative to the repository root.
 SWIM_RUNS = Path("docs") / "dem" / "swim-runs"
@@ -420,26 +421,41 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
                 held["body_scale_eta"] = eta
                 held["body_scale_error"] = eta / entry["eta"] - 1.0
             entry["held_out"].append(held)
-    slopes = []
-    for shape in ("tapered", "uniform"):
-        for medium in ("glass-3mm-lp", "glass-3mm-cp"):
-            rows = [e for e in entries if e["body"] == "sandfish" and e["shape"] == shape
-                    and e["medium"] == medium]
-            if len({e["frequency"] for e in rows}) >= 2:
-                f = np.array([e["frequency"] for e in rows])
-                v_over_lam = np.array([e["v_x"] / e["lambda"] for e in rows])
-                slopes.append({"shape": shape, "medium": medium, "frequencies": f.tolist(),
-                               "eta_slope": float(np.polyfit(f, v_over_lam, 1)[0])})
     done = {e["name"] for e in entries}
     checks = measure_checks(checks_dir, runs_dir)
     checked = {row["name"] for row in checks}
-    return {"runs": entries, "eta_slope": slopes,
+    return {"runs": entries, "eta_slope": eta_slopes(entries),
             "not_run": [p.name for p in POINTS if p.name not in done],
             "checks": checks,
             # a check is not run unless its run is there, or the table's run is its run
             "checks_not_run": [c.name for c in CHECKS if c.name not in checked
                                and not _is_table_run(runs_dir, c)],
             "wall_time_s": time.perf_counter() - t0}
+
+
+def eta_slopes(entries: list[dict]) -> list[dict]:
+    """Eta as the paper measured it (section 2 for the sandfish, figure 5a for the robot): the
+    slope of v_x / lambda (1/s) against f (Hz), least squares over the runs of one body, head,
+    medium, N and A/lambda at two or more frequencies; beside it the same slope of the RFT
+    twins (their v_x / lambda is ``rft_eta`` f)."""
+    groups: dict[tuple, list[dict]] = {}
+    for e in entries:
+        key = (e["body"], e["shape"], e["medium"], e["n_segments"], e["a_over_lambda"])
+        groups.setdefault(key, []).append(e)
+    slopes = []
+    for (body, shape, medium, n_segments, a_over_lambda), rows in groups.items():
+        if len({e["frequency"] for e in rows}) < 2:
+            continue
+        rows = sorted(rows, key=lambda e: e["frequency"])
+        f = np.array([e["frequency"] for e in rows])
+        v_over_lam = np.array([e["v_x"] / e["lambda"] for e in rows])
+        rft_v_over_lam = np.array([e["rft_eta"] * e["frequency"] for e in rows])
+        slopes.append({"body": body, "shape": shape, "medium": medium,
+                       "n_segments": n_segments, "a_over_lambda": a_over_lambda,
+                       "runs": [e["name"] for e in rows], "frequencies": f.tolist(),
+                       "eta_slope": float(np.polyfit(f, v_over_lam, 1)[0]),
+                       "rft_eta_slope": float(np.polyfit(f, rft_v_over_lam, 1)[0])})
+    return slopes
 
 
 def load_report(path) -> dict | None:
@@ -501,9 +517,14 @@ def markdown(report: dict | None) -> list[str]:
             out.append(f"| {e['name']} | {h['fitted_on']} | {by_law} | {by_scale} |")
     out.append("")
     for s in report["eta_slope"]:
-        out.append(f"Slope of v_x / lambda against f ({s['shape']}, {s['medium']}, "
+        body = (f"sandfish, {s['shape']}" if s["body"] == "sandfish"
+                else f"{s['body']}, N = {s['n_segments']}")
+        paper_eta = paper_target(s["body"], s["shape"], s["medium"], s["n_segments"])
+        paper = "" if paper_eta is None else f"; paper {paper_eta.quote()}"
+        out.append(f"Slope of v_x / lambda against f ({body}, {s['medium']}, "
                    f"{', '.join(f'{f:g}' for f in s['frequencies'])} Hz): eta = "
-                   f"{s['eta_slope']:.3f}.")
+                   f"{s['eta_slope']:.3f} (the RFT twins' slope {s['rft_eta_slope']:.3f}"
+                   f"{paper}).")
     out += ["", "### The force the swimming body meets, per segment: DEM against RFT in the "
             "same state", "", "The RFT is table S3's law (`GranularForce`) at each record's "
             "state, rebuilt from the run's poses; quarters of the body from the head.", "",
