@@ -109,12 +109,33 @@ def test_eta_is_the_slope_of_v_over_lambda_against_f_per_body_and_n():
                _entry("a", "robot", "box", 7, 0.5, 0.3 * 0.5 + 0.1, 0.6),
                _entry("c", "robot", "box", 15, 2.0, 1.0, 0.6),  # one frequency: no slope
                _entry("d", "sandfish", "tapered", 50, 4.0, 2.0, 0.7)]
-    (slope,) = eta_slopes(entries)
+    # a run whose gait asks more than its servos give swims another gait: not in the slope
+    beyond = {**_entry("e", "robot", "box", 7, 4.0, 0.1, 0.2),
+              "limits_exceeded": ["joint speed: needs 22.6 rad/s, the servos are rated 7.48"]}
+    (slope,) = eta_slopes([*entries, beyond])
     assert slope["body"] == "robot" and slope["n_segments"] == 7
     assert slope["runs"] == ["a", "b"] and slope["frequencies"] == [0.5, 2.0]
     assert slope["eta_slope"] == pytest.approx(0.3, rel=1e-12)
     assert slope["rft_eta_slope"] == pytest.approx(0.6, rel=1e-12)
+    assert slope["left_out"] == ["e"]
     assert eta_slopes(entries[2:]) == []
+    report = {"runs": [{**beyond, "servo_saturation": 1.0, "a_over_lambda_fitted": 0.15}],
+              "eta_slope": [slope], "not_run": []}
+    text = "\n".join(_markdown_of_one_run(report))
+    assert "left out, its gait beyond the servos: e" in text
+    assert "e: joint speed: needs 22.6 rad/s" in text and "in 100 % of the samples" in text
+
+
+def _markdown_of_one_run(report):
+    """``markdown`` of ``report`` with its one run's entry completed by placeholders."""
+    entry = report["runs"][0]
+    full = {**entry, "grains": 1, "mujoco_dt": 5e-5, "exchange_steps": 4,
+            "net_force_jitter": None, "wall_time_s": 1.0, "eta": 0.5, "rft_body_half_eta": 0.3,
+            "rft_dem_rod_eta": None, "rft_swim_law_eta": 0.4, "body_scale": 0.5, "held_out": [],
+            "per_segment": {key: [1.0] * 4 for key in ("magnitude_ratio", "angle_dem",
+                                                       "angle_rft")},
+            "swim_law": {"perp_ratio": 1.0, "par_ratio": 1.0, "cap_factor": 1.0}}
+    return markdown({**report, "runs": [full]})
 
 
 def test_paper_targets_of_the_table():

@@ -103,8 +103,11 @@ class Point:
 
 
 # Ref: section 4.1 (sandfish: A/lambda 0.22, xi 1, LP and CP, 2 and 4 Hz in the paper's slope)
-# and section 4.2 (robot: 6 mm plastic, A/lambda 0.2; N = 7 at 0.5 Hz as figure 5a, N = 7, 15
-# and 30 at the frequency of the segment-number sweep, figure 5b).
+# and section 4.2 (robot: 6 mm plastic, A/lambda 0.2; N = 7 at 0.5 and 1 Hz for figure 5a's
+# slope, N = 7, 15 and 30 at the frequency of the segment-number sweep, figure 5b). At 2 Hz the
+# seven-segment gait asks 11.3 rad/s of servos rated 7.48 rad/s (the gait stays below it up to
+# 1.32 Hz: models/robot/README.md): that run's servos saturate and it swims another gait, so
+# figure 5a's slope takes 0.5 and 1 Hz.
 POINTS: tuple[Point, ...] = (
     Point("sandfish-tapered-lp-2hz", "sandfish", "glass-3mm-lp", 0.22, 2.0, "tapered", 50),
     Point("sandfish-tapered-lp-4hz", "sandfish", "glass-3mm-lp", 0.22, 4.0, "tapered", 50),
@@ -113,6 +116,7 @@ POINTS: tuple[Point, ...] = (
     Point("sandfish-tapered-cp-2hz", "sandfish", "glass-3mm-cp", 0.22, 2.0, "tapered", 50),
     Point("sandfish-tapered-cp-4hz", "sandfish", "glass-3mm-cp", 0.22, 4.0, "tapered", 50),
     Point("robot-n7", "robot", "plastic-6mm", 0.2, 0.5, None, 7),
+    Point("robot-n7-1hz", "robot", "plastic-6mm", 0.2, 1.0, None, 7),
     Point("robot-n7-2hz", "robot", "plastic-6mm", 0.2,
           target("robot.n_sweep_frequency").value, None, 7),
     Point("robot-n15", "robot", "plastic-6mm", 0.2, target("robot.n_sweep_frequency").value,
@@ -389,6 +393,11 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
             "bed_volume_fraction": result["bed_volume_fraction"],
             "wall_time_s": result["wall_time_s"], "steps": result["steps"],
             "momentum_residual": result["momentum_residual"],
+            # what the gait asks beyond the servos (sandfish.scenario.gait_limits_exceeded),
+            # the fraction of samples a servo sat at its torque limit, the A/lambda swum
+            "limits_exceeded": list(sc.limits_exceeded),
+            "servo_saturation": result.get("servo_saturation"),
+            "a_over_lambda_fitted": result.get("a_over_lambda_fitted"),
             "per_segment": {key: law.as_dict()[key]
                             for key in ("magnitude_ratio", "angle_dem", "angle_rft")},
             "held_out": [],
@@ -437,13 +446,20 @@ def eta_slopes(entries: list[dict]) -> list[dict]:
     """Eta as the paper measured it (section 2 for the sandfish, figure 5a for the robot): the
     slope of v_x / lambda (1/s) against f (Hz), least squares over the runs of one body, head,
     medium, N and A/lambda at two or more frequencies; beside it the same slope of the RFT
-    twins (their v_x / lambda is ``rft_eta`` f)."""
+    twins (their v_x / lambda is ``rft_eta`` f). A run whose gait asks more than its servos
+    give (``limits_exceeded``) swims another gait and is left out of its group's slope (named
+    in ``left_out``)."""
     groups: dict[tuple, list[dict]] = {}
+    left_out: dict[tuple, list[str]] = {}
     for e in entries:
         key = (e["body"], e["shape"], e["medium"], e["n_segments"], e["a_over_lambda"])
+        if e.get("limits_exceeded"):
+            left_out.setdefault(key, []).append(e["name"])
+            continue
         groups.setdefault(key, []).append(e)
     slopes = []
-    for (body, shape, medium, n_segments, a_over_lambda), rows in groups.items():
+    for key, rows in groups.items():
+        body, shape, medium, n_segments, a_over_lambda = key
         if len({e["frequency"] for e in rows}) < 2:
             continue
         rows = sorted(rows, key=lambda e: e["frequency"])
@@ -454,7 +470,8 @@ def eta_slopes(entries: list[dict]) -> list[dict]:
                        "n_segments": n_segments, "a_over_lambda": a_over_lambda,
                        "runs": [e["name"] for e in rows], "frequencies": f.tolist(),
                        "eta_slope": float(np.polyfit(f, v_over_lam, 1)[0]),
-                       "rft_eta_slope": float(np.polyfit(f, rft_v_over_lam, 1)[0])})
+                       "rft_eta_slope": float(np.polyfit(f, rft_v_over_lam, 1)[0]),
+                       "left_out": left_out.get(key, [])})
     return slopes
 
 
@@ -466,6 +483,10 @@ def load_report(path) -> dict | None:
 
 def _f(x, d=3) -> str:
     return "-" if x is None else f"{round(x, d) + 0.0:.{d}f}"
+
+
+def _pct(x) -> str:
+    return "n/a" if x is None else f"{100 * x:.0f} %"
 
 
 def markdown(report: dict | None) -> list[str]:
@@ -521,10 +542,20 @@ def markdown(report: dict | None) -> list[str]:
                 else f"{s['body']}, N = {s['n_segments']}")
         paper_eta = paper_target(s["body"], s["shape"], s["medium"], s["n_segments"])
         paper = "" if paper_eta is None else f"; paper {paper_eta.quote()}"
+        left = s.get("left_out", [])
+        left = (f"; left out, its gait beyond the servos: {', '.join(left)}" if left else "")
         out.append(f"Slope of v_x / lambda against f ({body}, {s['medium']}, "
                    f"{', '.join(f'{f:g}' for f in s['frequencies'])} Hz): eta = "
                    f"{s['eta_slope']:.3f} (the RFT twins' slope {s['rft_eta_slope']:.3f}"
-                   f"{paper}).")
+                   f"{paper}{left}).")
+    beyond = [e for e in report["runs"] if e.get("limits_exceeded")]
+    if beyond:
+        out += ["", "Gaits beyond the servos (`sandfish.scenario.gait_limits_exceeded`; the RFT "
+                "twin has the same servos): "
+                + "; ".join(f"{e['name']}: {', '.join(e['limits_exceeded'])}, a servo at its "
+                            f"torque limit in {_pct(e.get('servo_saturation'))} of the samples, "
+                            f"A/lambda swum {_f(e.get('a_over_lambda_fitted'))} for "
+                            f"{e['a_over_lambda']:g} asked" for e in beyond) + "."]
     out += ["", "### The force the swimming body meets, per segment: DEM against RFT in the "
             "same state", "", "The RFT is table S3's law (`GranularForce`) at each record's "
             "state, rebuilt from the run's poses; quarters of the body from the head.", "",
