@@ -175,8 +175,12 @@ def test_a_check_is_reported_against_its_own_run(tmp_path):
     second = next(c for c in CHECKS if c.bed_margin != 1.0)
     assert second.against is not None and second.against != check.name
     result(tmp_path / "checks" / second.name, eta=0.45, bed_margin=1.5)
-    assert [r["name"] for r in measure_checks(tmp_path / "checks", tmp_path / "runs")] == [
-        check.name]  # (the check it is against is not run yet)
+    # the check it is against is not run yet: against the table's run, and said so
+    result(tmp_path / "runs" / second.base, mujoco_dt=4e-5, exchange_interval=8e-5)
+    early = {r["name"]: r for r in measure_checks(tmp_path / "checks", tmp_path / "runs")}
+    assert early[second.name]["base"] == second.base
+    assert early[second.name]["what"].endswith(
+        f"; {second.against} not run: against the table's run, at its coupling")
     result(tmp_path / "checks" / second.against, eta=0.48)
     rows = {r["name"]: r for r in measure_checks(tmp_path / "checks", tmp_path / "runs")}
     assert rows[second.name]["base"] == second.against and rows[second.name]["bed_margin"] == 1.5
@@ -189,7 +193,8 @@ def test_a_check_is_reported_against_its_own_run(tmp_path):
 
 def test_a_check_against_a_missing_check_uses_the_table_run_that_ran_as_it(tmp_path):
     # the table's run of a point may be the run of the check another check is against (the
-    # earlier default's): then that run is the one compared with, and only then
+    # earlier default's): then that run is the one compared with, as that check; at another
+    # coupling it is compared with as well, and the row says so
     from sandfish.experiments.dem_swim_report import CHECKS, measure_checks
 
     check = next(c for c in CHECKS if c.name == "sandfish-tapered-lp-2hz-exchange-10-mujoco-1e-4")
@@ -205,9 +210,13 @@ def test_a_check_against_a_missing_check_uses_the_table_run_that_ran_as_it(tmp_p
 
     result(tmp_path / "checks" / check.name, eta=0.51)
     # the table's run at 4-step exchanges (the default): not the run it is against
-    result(tmp_path / "runs" / check.base, eta=0.5, mujoco_dt=4e-5, exchange_interval=8e-5)
-    assert measure_checks(tmp_path / "checks", tmp_path / "runs") == []
-    # at 10-step exchanges and MuJoCo substeps of 5e-5 s: it is
+    result(tmp_path / "runs" / check.base, eta=0.52, mujoco_dt=4e-5, exchange_interval=8e-5)
+    (row,) = measure_checks(tmp_path / "checks", tmp_path / "runs")
+    assert row["base"] == check.base and row["eta_change"] == pytest.approx(0.51 / 0.52 - 1.0)
+    assert row["what"] == (f"{check.what}; {check.against} not run: against the table's run, "
+                           "at its coupling")
+    # at 10-step exchanges and MuJoCo substeps of 5e-5 s: it is that check's run
     result(tmp_path / "runs" / check.base, eta=0.5, mujoco_dt=5e-5, exchange_interval=2e-4)
     (row,) = measure_checks(tmp_path / "checks", tmp_path / "runs")
     assert row["base"] == check.base and row["eta_change"] == pytest.approx(0.51 / 0.5 - 1.0)
+    assert row["what"] == check.what

@@ -275,9 +275,14 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
         base_path = (Path(runs_dir) / check.base if check.against is None
                      else Path(checks_dir) / check.against) / "result.json"
         table_run = Path(runs_dir) / check.base / "result.json"
-        if (check.against is not None and not base_path.is_file()
-                and _is_table_run(runs_dir, by_name[check.against])):
-            base_path = table_run  # the table's run is the one it is against
+        what = check.what
+        if check.against is not None and not base_path.is_file():
+            # the table's run instead: the run it is against, or (its coupling another) what
+            # is left to compare with, said in the row
+            if not _is_table_run(runs_dir, by_name[check.against]):
+                what = (f"{what}; {check.against} not run: against the table's run, "
+                        "at its coupling")
+            base_path = table_run
         if not (path.is_file() and base_path.is_file()):
             continue
         run, base = json.loads(path.read_text()), json.loads(base_path.read_text())
@@ -286,7 +291,7 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
         rows.append({"name": check.name,
                      "base": check.base if base_path == table_run else (
                          check.against or check.base),
-                     "what": check.what,
+                     "what": what,
                      **{key: run[key] for key in (
                          "eta", "rft_eta", "grains", "footprint_m", "fill_height_m", "depth",
                          "dem_dt", "mujoco_dt", "exchange_interval", "wall_time_s",
