@@ -225,6 +225,22 @@ def test_robot_driven_into_its_joint_limits_runs_against_them(capsys):
     assert "note: a servo sat at its 2.94 N m torque limit" in err[1]
 
 
+def test_both_swimming_commands_note_a_gait_beyond_the_servos():
+    # the seven-segment robot at A/lambda 0.2 and 2 Hz asks 11.3 rad/s of servos rated 7.48
+    # rad/s (models/robot/README.md: the gait stays below it up to 1.32 Hz); `sandfish dem swim`
+    # prints the same notes as `sandfish swim`
+    from sandfish.cli.gait_notes import gait_notes
+    from sandfish.scenario import Scenario
+
+    fast = Scenario("robot", "plastic-6mm", 0.2, 2.0, n_segments=7)
+    speed, torque = gait_notes("sandfish dem swim", fast, 0.25)
+    assert speed == ("sandfish dem swim: note: the gait exceeds the robot's joint speed: needs "
+                     "11.3 rad/s, the servos are rated 7.48 rad/s")
+    assert torque.startswith("sandfish dem swim: note: a servo sat at its 2.94 N m torque "
+                             "limit in 25 % of the samples")
+    assert gait_notes("sandfish swim", fast.replace(frequency=1.0), 0.0) == []
+
+
 def test_sweep_whose_point_goes_unstable_is_one_line(files, tmp_path, capsys, monkeypatch):
     from sandfish.stepper import SimulationError
 

@@ -314,6 +314,7 @@ def test_cli_dem_swim_json(robot_bed, tmp_path, capsys):
                 "momentum_residual", "rft_eta"):
         assert key in obj and math.isfinite(obj[key]), key
     assert obj["momentum_residual"] < 1e-11
+    assert obj["limits_exceeded"] == []  # 1 Hz: below the servos' no-load speed
     assert (out / "run.npz").exists() and (out / "segments.npz").exists()
     with np.load(out / "segments.npz") as z:  # the records and the poses they belong to
         assert {"time", "force", "axis", "pose_time", "pose_joint_angles"} <= set(z.files)

@@ -4,6 +4,7 @@ the same scenario through the RFT (:func:`sandfish.swim.simulate`)."""
 from __future__ import annotations
 
 from sandfish.cli import strict_json
+from sandfish.cli.gait_notes import print_gait_notes
 from sandfish.media import medium_names
 
 
@@ -71,4 +72,5 @@ def dem_swim_command(args) -> int:
               f"{_fmt(out['v_x'], '.4f')} m/s, {out['steps']} DEM steps, "
               f"{out['wall_time_s']:.0f} s, momentum residual {out['momentum_residual']:.2g} N "
               f"-> {args.out}")
+    print_gait_notes("sandfish dem swim", sc, out["servo_saturation"] or 0.0)
     return 0

@@ -6,9 +6,8 @@ as :func:`sandfish.simulate`): an option left out takes the body's default.
 
 from __future__ import annotations
 
-import sys
-
 from sandfish.cli import strict_json
+from sandfish.cli.gait_notes import print_gait_notes
 from sandfish.cli.paths import check_output_file
 from sandfish.media import medium_names
 from sandfish.scenario import FIELDS, STEPPERS
@@ -91,14 +90,8 @@ def _swim(args) -> int:
               f"A/lambda fitted = {m['a_over_lambda_fitted']:.3f}, "
               f"speed = {m['speed_per_cycle']:.3f} bl/cycle, "
               f"yaw = {m['yaw_amplitude_deg']:.1f} deg", flush=True)
-    for what in scenario.limits_exceeded:  # after the result: a failed run stays one line
-        print(f"sandfish swim: note: the gait exceeds the {args.body}'s {what}",
-              file=sys.stderr)
-    if res.servo_saturation > 0:
-        limit = scenario.spec.servo.torque_limit
-        print(f"sandfish swim: note: a servo sat at its {limit:.3g} N m torque limit in "
-              f"{res.servo_saturation * 100:.0f} % of the samples: the body swam another shape "
-              "than commanded", file=sys.stderr)
+    # after the result: a failed run stays one line
+    print_gait_notes("sandfish swim", scenario, res.servo_saturation)
     if args.plot:
         # after the result is out: a failed plot loses nothing computed
         from sandfish.plots import save_figure, swim_figure

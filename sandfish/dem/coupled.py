@@ -836,8 +836,9 @@ class DemSwim:
     def report(self) -> dict:
         """The run as ``sandfish dem swim --json`` prints it: the measured metrics
         (:meth:`result`), the DEM's numbers, ``rft_eta`` and ``rft_v_x`` (:meth:`rft_twin`),
-        ``complete``, ``samples`` and the scenario's body, shape, medium, A/lambda, frequency
-        and N. Non-finite numbers are None (strict JSON)."""
+        ``complete``, ``samples``, the scenario's body, shape, medium, A/lambda, frequency
+        and N, and ``limits_exceeded`` (:func:`sandfish.scenario.gait_limits_exceeded`).
+        Non-finite numbers are None (strict JSON)."""
         res, extra = self.result()
         sc = self.scenario
         rft = self.rft_twin()
@@ -845,7 +846,9 @@ class DemSwim:
                "complete": self.sample >= self.n_samples, "samples": self.sample,
                "body": sc.body, "shape": sc.shape, "medium": sc.medium_name,
                "a_over_lambda": sc.a_over_lambda, "frequency": sc.frequency,
-               "n_segments": sc.n_segments}
+               "n_segments": sc.n_segments,
+               # what the gait asks beyond the servos (the run swims another shape there)
+               "limits_exceeded": list(sc.limits_exceeded)}
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                 for k, v in out.items()}
 
