@@ -186,6 +186,10 @@ def test_a_check_is_reported_against_its_own_run(tmp_path):
     assert rows[second.name]["base"] == second.against and rows[second.name]["bed_margin"] == 1.5
     assert rows[second.name]["eta_change"] == pytest.approx(0.45 / 0.48 - 1.0)
     row = rows[check.name]
+    # meant for its run's bed, run in another pour (2000 grains against 1000): said in the row
+    assert row["what"] == (f"{check.what}; in another pour of the bed (2,000 grains against "
+                           "1,000): the spread of beds is in the change")
+    assert rows[second.name]["what"] == second.what  # its bed is meant to be another
     assert row["name"] == check.name and row["bed_margin"] == 1.0
     assert row["eta_change"] == pytest.approx(0.49 / 0.5 - 1.0)
     assert row["base_grains"] == 1000 and row["rft_eta_change"] == 0.0

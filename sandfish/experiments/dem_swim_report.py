@@ -288,6 +288,12 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
         run, base = json.loads(path.read_text()), json.loads(base_path.read_text())
         if not (run.get("complete", True) and base.get("complete", True)):
             continue
+        if run["grains"] != base["grains"] and check.seed == 0 and check.bed_margin == 1.0 \
+                and check.depth is None:
+            # meant for the same bed, but run in another pour of it (such as a bed planned
+            # before its box was rounded to the micrometre, sandfish.dem.coupled.BED_DECIMALS)
+            what = (f"{what}; in another pour of the bed ({run['grains']:,} grains against "
+                    f"{base['grains']:,}): the spread of beds is in the change")
         rows.append({"name": check.name,
                      "base": check.base if base_path == table_run else (
                          check.against or check.base),
