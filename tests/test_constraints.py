@@ -162,22 +162,33 @@ def _history_hash(res) -> str:
 # 0.6913793969316839 native sandfish, 0.6234790379283343 robot). The values below are the same
 # runs since the joint motors and the rate-dependent drag (sandfish.models.spec.ServoSpec,
 # sandfish.media.RateLaw) changed the physics, recomputed with the constraint code unchanged:
-# any change to the unconstrained step's arithmetic shows here.
+# any change to the unconstrained step's arithmetic shows here. The bits belong to the
+# dependencies they were computed with: these with mujoco 4.2.0, numpy 2.4.6 (numba 0.68.1),
+# resolved by pip on 2026-12-22. With mujoco 4.1.0 (2026-12-16 to 12-20) the same runs gave eta
+# 0.6895432722855082, 0.6229102497081966 and 0.6229102484708448: 6e-16, 1.1e-10 and 1.1e-10 of
+# these. Under other versions the test holds eta to BEFORE_OTHER_VERSIONS, 100 times that.
+BEFORE_VERSIONS = ("4.2.0", "2.4.6")
 BEFORE = {
-    ("native", "sandfish"): (0.6895432722855082, "ca4af2ce7e4f0ea2"),
-    ("native", "robot"): (0.6229102497081966, "9b9025f3a0838256"),
-    ("python", "robot"): (0.6229102484708448, "9bc0e082e5c517cb"),
+    ("native", "sandfish"): (0.6895432722855086, "908484328b6d0eff"),
+    ("native", "robot"): (0.6229102496397678, "b14b565d04505554"),
+    ("python", "robot"): (0.6229102484024261, "55debe426eb5f0fe"),
 }
+BEFORE_OTHER_VERSIONS = 1e-8
 
 
 @pytest.mark.parametrize("stepper,body", sorted(BEFORE))
 def test_without_an_active_row_the_step_is_unchanged_bit_for_bit(stepper, body):
-    # (the Python tapered sandfish, ~10 s here: eta 0.6895432708866274, 625e49f5c77381ec)
+    # (the Python tapered sandfish, ~10 s here: eta 0.6895432708866274, 625e49f5c77381ec, with
+    # mujoco 4.1.0)
     if body == "robot":
         res = swim.simulate("robot", cycles=1, transient_cycles=0.5, stepper=stepper)
     else:
         res = swim.simulate(cycles=1, stepper=stepper)
-    assert (res.eta, _history_hash(res)) == BEFORE[stepper, body]
+    eta, history = BEFORE[stepper, body]
+    if (mujoco.__version__, np.__version__) == BEFORE_VERSIONS:
+        assert (res.eta, _history_hash(res)) == (eta, history)
+    else:
+        assert res.eta == pytest.approx(eta, rel=BEFORE_OTHER_VERSIONS)
 
 
 def _copy_state(src_model, src, dst_model, dst):
