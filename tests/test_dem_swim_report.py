@@ -155,6 +155,9 @@ def test_unknown_points_exit_2(capsys):
 def test_a_check_is_reported_against_its_own_run(tmp_path):
     from sandfish.experiments.dem_swim_report import CHECKS, measure_checks
 
+    def by_name_of(name):
+        return next(c for c in CHECKS if c.name == name)
+
     def result(folder, **values):
         folder.mkdir(parents=True)
         base = {"eta": 0.5, "rft_eta": 0.68, "grains": 1000, "footprint_m": [0.3, 0.1],
@@ -190,6 +193,16 @@ def test_a_check_is_reported_against_its_own_run(tmp_path):
     assert row["what"] == (f"{check.what}; in another pour of the bed (2,000 grains against "
                            "1,000): the spread of beds is in the change")
     assert rows[second.name]["what"] == second.what  # its bed is meant to be another
+    # a check against a check in the same (reseeded) bed, run in another pour of it: said too
+    halved = next(c for c in CHECKS if c.against is not None and c.seed != 0
+                  and by_name_of(c.against).seed == c.seed)
+    result(tmp_path / "checks" / halved.against, eta=0.5, seed=halved.seed)
+    result(tmp_path / "checks" / halved.name, eta=0.51, grains=1001)
+    rows = {r["name"]: r for r in measure_checks(tmp_path / "checks", tmp_path / "runs")}
+    assert rows[halved.name]["base"] == halved.against
+    assert rows[halved.name]["what"].endswith("(1,001 grains against 1,000): the spread of "
+                                              "beds is in the change")
+    assert rows[halved.against]["what"] == by_name_of(halved.against).what  # another seed
     assert row["name"] == check.name and row["bed_margin"] == 1.0
     assert row["eta_change"] == pytest.approx(0.49 / 0.5 - 1.0)
     assert row["base_grains"] == 1000 and row["rft_eta_change"] == 0.0

@@ -288,8 +288,9 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
         run, base = json.loads(path.read_text()), json.loads(base_path.read_text())
         if not (run.get("complete", True) and base.get("complete", True)):
             continue
-        if run["grains"] != base["grains"] and check.seed == 0 and check.bed_margin == 1.0 \
-                and check.depth is None:
+        against = None if base_path == table_run else by_name[check.against]
+        base_bed = (0, 1.0, None) if against is None else _bed_of(against)
+        if run["grains"] != base["grains"] and _bed_of(check) == base_bed:
             # meant for the same bed, but run in another pour of it (such as a bed planned
             # before its box was rounded to the micrometre, sandfish.dem.coupled.BED_DECIMALS)
             what = (f"{what}; in another pour of the bed ({run['grains']:,} grains against "
@@ -310,6 +311,12 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
                      "eta_change": run["eta"] / base["eta"] - 1.0,
                      "rft_eta_change": run["rft_eta"] / base["rft_eta"] - 1.0})
     return rows
+
+
+def _bed_of(check: Check) -> tuple:
+    """What a check's bed is poured from: its seed, bed margin and depth (the table's runs:
+    0, 1, None)."""
+    return check.seed, check.bed_margin, check.depth
 
 
 def _ran_as(result: dict, check: Check) -> bool:
