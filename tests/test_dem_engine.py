@@ -85,6 +85,23 @@ def test_deterministic_and_checkpoint_resume(tmp_path):
     assert np.array_equal(a.pos, b.pos)
 
 
+def test_list_builds_counts_every_neighbour_list_build():
+    # the cluster's grains move at up to 0.35 m/s: 300 steps of 2e-5 s carry them over several
+    # half skins (0.15 mm for 3 mm glass), so the list is rebuilt within the run
+    one_call = _cluster(2e-5)
+    one_call.step(300)
+    calls = _cluster(2e-5)
+    seen = 0
+    for _ in range(300):
+        before = calls.list_ref.copy()
+        calls.step(1, keep_list=True)
+        seen += not np.array_equal(before, calls.list_ref)
+    assert seen > 2
+    assert calls.list_builds == seen
+    # the one call also rebuilds on entry, after the build of the forces at the start
+    assert one_call.list_builds == seen + 1
+
+
 def test_bad_input_names_parameter():
     with pytest.raises(ValueError, match="positions must have shape"):
         DemSystem("glass-3mm", np.zeros((3, 2)), np.ones(3), Box((0, 0, 0), (1, 1, 1)))

@@ -13,7 +13,10 @@ state, blocks of exchanges are timed in interleaved rounds (best of rounds):
 
 Grain-steps per second of each, the coupling's cost as a ratio to the bare DEM, the wall time
 per simulated cycle, and the memory: the DEM's arrays, the body-contact history they hold, and
-the buffers the body contacts take while a step runs.
+the buffers the body contacts take while a step runs. Where the cost goes: the neighbour-list
+builds of each block (the list is rebuilt once any grain has moved half a skin, and the grains
+the body stirs move fastest), one build's time on the bare bed's state, and the share of the
+coupled run's extra builds in the cost.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from sandfish.bench import Row
 from sandfish.bench.dem import CACHE
 from sandfish.dem.coupled import DemSwim, plan_bed
 from sandfish.dem.intruders import CONTACTS_PER_GRAIN
+from sandfish.dem.neighbours import NeighbourList, rebuild_list
 from sandfish.scenario import Scenario
 
 __all__ = ["coupling_cost", "coupling_cost_of", "run"]
@@ -85,6 +89,8 @@ def coupling_cost_of(run: DemSwim, exchanges: int = 40, repeats: int = 3) -> dic
     bare.step(coupling.dem_steps, keep_list=True)
     steps = coupling.dem_steps
 
+    builds: dict[str, int] = {}
+
     def coupled():
         coupling.system = copy.deepcopy(start_dem)
         mujoco.mj_setState(run.model, run.data, start_state, full)
@@ -92,27 +98,41 @@ def coupling_cost_of(run: DemSwim, exchanges: int = 40, repeats: int = 3) -> dic
         t0 = time.perf_counter()
         for _ in range(exchanges):
             coupling.exchange(control)
-        return (time.perf_counter() - t0) / exchanges
+        seconds = (time.perf_counter() - t0) / exchanges
+        builds["coupled"] = coupling.system.list_builds - start_dem.list_builds
+        return seconds
 
-    def ten_step_calls(start):
+    def exchange_calls(name, start):
         system = copy.deepcopy(start)
         t0 = time.perf_counter()
         for _ in range(exchanges):
             system.step(steps, keep_list=True)
-        return (time.perf_counter() - t0) / exchanges
+        seconds = (time.perf_counter() - t0) / exchanges
+        builds[name] = system.list_builds - start.list_builds
+        return seconds
 
     def bare_one_call():
         system = copy.deepcopy(bare)
         t0 = time.perf_counter()
         system.step(steps * exchanges)
-        return (time.perf_counter() - t0) / exchanges
+        seconds = (time.perf_counter() - t0) / exchanges
+        builds["bare_one_call"] = system.list_builds - bare.list_builds
+        return seconds
+
+    def one_build():
+        old = NeighbourList(bare.nstart, bare.nidx, bare.shear)
+        lo, hi = np.asarray(bare.box.lo, float), np.asarray(bare.box.hi, float)
+        t0 = time.perf_counter()
+        rebuild_list(bare.pos, bare.rad, lo, hi, float(bare.preset.skin), old, True)
+        return time.perf_counter() - t0
 
     best: dict[str, float] = {}
     for _ in range(repeats):
         for name, block in (("coupled", coupled),
-                            ("dem_with_body", lambda: ten_step_calls(start_dem)),
-                            ("bare_calls", lambda: ten_step_calls(bare)),
-                            ("bare_one_call", bare_one_call)):
+                            ("dem_with_body", lambda: exchange_calls("dem_with_body", start_dem)),
+                            ("bare_calls", lambda: exchange_calls("bare_calls", bare)),
+                            ("bare_one_call", bare_one_call),
+                            ("list_build", one_build)):
             best[name] = min(best.get(name, np.inf), block())
     n = start_dem.n
     bodies = start_dem.bodies
@@ -123,13 +143,16 @@ def coupling_cost_of(run: DemSwim, exchanges: int = 40, repeats: int = 3) -> dic
     candidates = int(np.all((start_dem.pos + rad >= lo) & (start_dem.pos - rad <= hi),
                             axis=1).sum())
     return {**best, "grains": n, "dem_steps": steps, "candidates": candidates,
+            # neighbour-list builds over the block's exchanges x dem_steps steps (the same in
+            # every round: each starts from the same state)
+            "list_builds": builds,
             "exchanges_per_cycle": 1.0 / (run.scenario.frequency * coupling.interval),
             "bytes_bare": bare.state_nbytes(),
             "bytes_history": start_dem.slot_body.nbytes + start_dem.shear_body.nbytes,
             # bodies_forces' per-call buffers: a flag per grain; per grain inside the boxes'
             # bounding box its index, a box index and 6 loads per contact, a count
             "bytes_scratch": n + candidates * (8 + CONTACTS_PER_GRAIN * (8 + 6 * 8) + 8),
-            "bodies": int(start_dem.bodies.center.shape[0])}
+            "bodies": int(start_dem.bodies.center.shape[0]), "exchanges": exchanges}
 
 
 def run(quick: bool) -> list[Row]:
@@ -140,6 +163,11 @@ def run(quick: bool) -> list[Row]:
 
     def rate(key):
         return n * steps / c[key]
+
+    block_steps = c["exchanges"] * steps
+    bare_step = c["bare_calls"] / steps
+    extra_builds = c["list_builds"]["coupled"] - c["list_builds"]["bare_calls"]
+    built_note = f"over {block_steps} DEM steps from the same state"
 
     return [
         Row("dem_swim", "coupled exchange (DEM + body + MuJoCo)", rate("coupled"),
@@ -154,6 +182,15 @@ def run(quick: bool) -> list[Row]:
         Row("dem_swim", "of which the body's grain contacts: DEM with body / bare (calls)",
             c["dem_with_body"] / c["bare_calls"], "x",
             "the contacts and the neighbour-list rebuilds of the grains the body stirs"),
+        Row("dem_swim", "neighbour-list builds per 100 DEM steps: coupled",
+            100 * c["list_builds"]["coupled"] / block_steps, "builds", built_note),
+        Row("dem_swim", "neighbour-list builds per 100 DEM steps: bare DEM (calls)",
+            100 * c["list_builds"]["bare_calls"] / block_steps, "builds", built_note),
+        Row("dem_swim", "one neighbour-list build, in bare DEM steps",
+            c["list_build"] / bare_step, "steps", "rebuild_list on the bare bed's state"),
+        Row("dem_swim", "of the coupling's cost, the extra builds: their time / bare (calls)",
+            extra_builds * c["list_build"] / (block_steps * bare_step), "x",
+            "the list is rebuilt once any grain moves half a skin: the stirred grains"),
         Row("dem_swim", "the exchange itself: coupled / DEM with body (calls)",
             c["coupled"] / c["dem_with_body"], "x", "MuJoCo, the loads in, the poses out"),
         Row("dem_swim", "wall time per simulated cycle at 1 Hz", c["coupled"]

@@ -168,6 +168,9 @@ class DemSystem:
         self.mu_bp = g.mu_bp if friction else 0.0
         self.time = 0.0
         self.steps = 0
+        # neighbour-list builds since this object was made or loaded (not checkpointed): the
+        # coupling's cost measurement (sandfish.bench.dem_swim) counts them
+        self.list_builds = 0
         self.intruder: Intruder | None = None
         self.intruder_time = 0.0  # time since the intruder's reference position
         self._forces_valid = False
@@ -337,6 +340,7 @@ class DemSystem:
                                    self.bodies, self.slot_body, self.shear_body,
                                    self.body_load, self.body_reaction))
         self.list_ref = self.pos.copy()
+        self.list_builds += 1
         self._forces_valid = True
 
     # --- stepping ---------------------------------------------------------------------------
@@ -366,11 +370,12 @@ class DemSystem:
         bodies = self.bodies
         body_sum = np.zeros((bodies.center.shape[0], 6))
         reaction_sum = np.zeros(3)
-        _, nlist, self.list_ref = run(self._grain_arrays(), self._neighbour_list(),
+        builds, nlist, self.list_ref = run(self._grain_arrays(), self._neighbour_list(),
                                       self._container(), rod, self._laws(), stepping, nsteps,
                                       face_sum, bodies, self.slot_body, self.shear_body,
                                       body_sum, reaction_sum, self.list_ref, bool(keep_list))
         self._keep_list(nlist)
+        self.list_builds += builds
         if bodies.center.shape[0] > 0:
             center = np.empty_like(bodies.center)
             rotation = np.empty_like(bodies.rotation)
