@@ -9,8 +9,9 @@ bed it swam in), instead of the bench's tiny robot bed::
 :mod:`sandfish.experiments.dem_swim_report` (``--work WORK``; or ``sandfish dem swim --out``
 with that point's arguments) holding its checkpoint. Prints one JSON object: seconds per
 exchange of the coupled run, of the DEM with the body and no MuJoCo, of the bare DEM (the
-same grains, no body) in the same calls and in one call, and their ratios. The cores should be
-otherwise idle: the ratios are of wall times.
+same grains, no body) in the same calls and in one call, of the bed before the insertion (the
+folder's ``bed.npz``) in one call, the neighbour-list builds of each, and their ratios. The
+cores should be otherwise idle: the ratios are of wall times.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import json
 from pathlib import Path
 
 from sandfish.bench.dem_swim import coupling_cost_of
+from sandfish.dem.bed import load_bed
 from sandfish.experiments.dem_swim_report import CHECKS, POINTS, open_run
 
 
@@ -34,10 +36,17 @@ def main() -> None:
     folder = Path(args.work) / point.name
     if not (folder / "run.npz").is_file():
         raise SystemExit(f"dem_swim_cost: error: {folder} holds no checkpoint (run.npz)")
-    c = coupling_cost_of(open_run(point, folder), args.exchanges, args.repeats)
+    run = open_run(point, folder)
+    settled = None
+    if (folder / "bed.npz").is_file():
+        settled = load_bed(folder / "bed.npz", run.plan.key(run.scenario.seed)).system
+    c = coupling_cost_of(run, args.exchanges, args.repeats, settled)
     c.update(coupled_over_bare=c["coupled"] / c["bare_one_call"],
              dem_with_body_over_bare_calls=c["dem_with_body"] / c["bare_calls"],
              coupled_over_dem_with_body=c["coupled"] / c["dem_with_body"])
+    if settled is not None:
+        c["coupled_over_settled_per_grain_step"] = (
+            c["coupled"] / c["grains"]) / (c["settled_one_call"] / c["settled_grains"])
     print(json.dumps({"name": point.name, **c}, indent=1, sort_keys=True))
 
 

@@ -9,7 +9,11 @@ state, blocks of exchanges are timed in interleaved rounds (best of rounds):
   loads into MuJoCo, MuJoCo's substeps, the poses back);
 * the DEM with the body but no MuJoCo (the same calls of an exchange's steps, the boxes moving
   as placed);
-* the bare DEM: the same grains with no body, in the same calls and in one call.
+* the bare DEM: the same grains with no body, in the same calls and in one call (the hole the
+  body leaves falls in: these grains move, and their list is rebuilt more often than a
+  settled bed's);
+* the settled bed the body was inserted in (its grains before the insertion removed those in
+  the body's way), in one call: the bare DEM at rest.
 
 Grain-steps per second of each, the coupling's cost as a ratio to the bare DEM, the wall time
 per simulated cycle, and the memory: the DEM's arrays, the body-contact history they hold, and
@@ -33,7 +37,9 @@ import numpy as np
 
 from sandfish.bench import Row
 from sandfish.bench.dem import CACHE
+from sandfish.dem.bed import load_bed
 from sandfish.dem.coupled import DemSwim, plan_bed
+from sandfish.dem.engine import DemSystem
 from sandfish.dem.intruders import CONTACTS_PER_GRAIN
 from sandfish.dem.neighbours import NeighbourList, rebuild_list
 from sandfish.scenario import Scenario
@@ -65,14 +71,18 @@ def coupling_cost(exchanges: int = 40, repeats: int = 3) -> dict:
     """:func:`coupling_cost_of` the tiny robot bed's run (module docstring)."""
     with tempfile.TemporaryDirectory() as tmp:
         run = _inserted_run(Path(tmp))
-    return coupling_cost_of(run, exchanges, repeats)
+    settled = load_bed(_cached_bed() / "bed.npz", run.plan.key(run.scenario.seed)).system
+    return coupling_cost_of(run, exchanges, repeats, settled)
 
 
-def coupling_cost_of(run: DemSwim, exchanges: int = 40, repeats: int = 3) -> dict:
+def coupling_cost_of(run: DemSwim, exchanges: int = 40, repeats: int = 3,
+                     settled: DemSystem | None = None) -> dict:
     """Seconds per exchange of each variant (module docstring) from ``run``'s present state
     (a fresh insertion, or a run resumed from its checkpoint in any bed), grains, DEM steps per
     exchange, exchanges per simulated cycle and the bytes of the DEM's arrays with and without
-    the body. One thread."""
+    the body. ``settled``: the bed before the insertion (:func:`sandfish.dem.bed.load_bed` of
+    the run's ``bed.npz``), timed in one call as well (``settled_one_call``, seconds per
+    exchange's steps of its own ``settled_grains``). One thread."""
     numba.set_num_threads(1)
     coupling = run.coupling
     control = run.control  # the gait's servo targets
@@ -119,6 +129,14 @@ def coupling_cost_of(run: DemSwim, exchanges: int = 40, repeats: int = 3) -> dic
         builds["bare_one_call"] = system.list_builds - bare.list_builds
         return seconds
 
+    def settled_one_call():
+        system = copy.deepcopy(settled)
+        t0 = time.perf_counter()
+        system.step(steps * exchanges)
+        seconds = (time.perf_counter() - t0) / exchanges
+        builds["settled_one_call"] = system.list_builds - settled.list_builds
+        return seconds
+
     def one_build():
         old = NeighbourList(bare.nstart, bare.nidx, bare.shear)
         lo, hi = np.asarray(bare.box.lo, float), np.asarray(bare.box.hi, float)
@@ -132,7 +150,8 @@ def coupling_cost_of(run: DemSwim, exchanges: int = 40, repeats: int = 3) -> dic
                             ("dem_with_body", lambda: exchange_calls("dem_with_body", start_dem)),
                             ("bare_calls", lambda: exchange_calls("bare_calls", bare)),
                             ("bare_one_call", bare_one_call),
-                            ("list_build", one_build)):
+                            ("list_build", one_build),
+                            *((("settled_one_call", settled_one_call),) if settled else ())):
             best[name] = min(best.get(name, np.inf), block())
     n = start_dem.n
     bodies = start_dem.bodies
@@ -152,7 +171,8 @@ def coupling_cost_of(run: DemSwim, exchanges: int = 40, repeats: int = 3) -> dic
             # bodies_forces' per-call buffers: a flag per grain; per grain inside the boxes'
             # bounding box its index, a box index and 6 loads per contact, a count
             "bytes_scratch": n + candidates * (8 + CONTACTS_PER_GRAIN * (8 + 6 * 8) + 8),
-            "bodies": int(start_dem.bodies.center.shape[0]), "exchanges": exchanges}
+            "bodies": int(start_dem.bodies.center.shape[0]), "exchanges": exchanges,
+            **({"settled_grains": settled.n} if settled else {})}
 
 
 def run(quick: bool) -> list[Row]:
@@ -161,8 +181,8 @@ def run(quick: bool) -> list[Row]:
     note = (f"tiny robot bed, {n} grains, {c['bodies']} boxes and knuckles, {steps} DEM steps "
             f"per exchange, 1 thread, best of rounds")
 
-    def rate(key):
-        return n * steps / c[key]
+    def rate(key, grains=n):
+        return grains * steps / c[key]
 
     block_steps = c["exchanges"] * steps
     bare_step = c["bare_calls"] / steps
@@ -177,8 +197,15 @@ def run(quick: bool) -> list[Row]:
         Row("dem_swim", "bare DEM, same calls as an exchange's", rate("bare_calls"),
             "grain-steps/s", note),
         Row("dem_swim", "bare DEM, one call", rate("bare_one_call"), "grain-steps/s", note),
+        Row("dem_swim", "settled bed before the insertion, one call",
+            c["settled_grains"] * steps / c["settled_one_call"], "grain-steps/s",
+            f"{c['settled_grains']} grains, {c['list_builds']['settled_one_call']} list builds "
+            f"in {block_steps} steps"),
         Row("dem_swim", "coupling cost: coupled / bare DEM (one call)",
             c["coupled"] / c["bare_one_call"], "x", "goal <= 1.15"),
+        Row("dem_swim", "coupling cost per grain-step: coupled / settled bed (one call)",
+            rate("settled_one_call", c["settled_grains"]) / rate("coupled"), "x",
+            "the bed at rest, without the body's hole falling in"),
         Row("dem_swim", "of which the body's grain contacts: DEM with body / bare (calls)",
             c["dem_with_body"] / c["bare_calls"], "x",
             "the contacts and the neighbour-list rebuilds of the grains the body stirs"),
