@@ -344,6 +344,37 @@ def test_knuckle_geometry():
         np.testing.assert_allclose(rot[7 + i][:, 0], [0, 0, 1], atol=1e-12)
 
 
+@pytest.mark.parametrize("scenario, capped", [
+    (Scenario("sandfish", shape="uniform"), 6), (Scenario("sandfish", shape="tapered"), 0),
+    (ROBOT, 0), (Scenario("robot", n_segments=30), 2)])
+def test_no_knuckle_reaches_past_the_bodys_ends(scenario, capped):
+    # a knuckle as wide as its segments, at a joint closer to an end than its radius (the
+    # uniform sandfish's 2.4 mm segments, 16 mm wide; the 30-segment robot's 9.3 mm ones, 3 cm
+    # wide), would stand out ahead of the head's flat face or behind the tail: its radius is cut
+    # to the joint's distance to the end, the other knuckles keep the segments' half width
+    from sandfish.dem.coupled import KNUCKLE_INSET, Coupling, segment_geoms
+    from sandfish.swim import bare_body
+
+    model = bare_body(scenario)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)  # qpos0: the straight body, head towards +x
+    geoms = segment_geoms(model)
+    system = _pile()
+    c = Coupling(model, data, system, geoms, np.zeros(3), 10, 7)
+    m = len(geoms)
+    inset = KNUCKLE_INSET * float(np.min(system.rad))
+    radius = c.half[m:, 1]
+    anchors = data.xanchor[c.joints][:, 0]
+    nose = data.geom_xpos[geoms[0], 0] + model.geom_size[geoms[0], 0]
+    tail = data.geom_xpos[geoms[-1], 0] - model.geom_size[geoms[-1], 0]
+    assert np.all(anchors + radius <= nose - inset + 1e-12)
+    assert np.all(anchors - radius >= tail + inset - 1e-12)
+    width = np.minimum(model.geom_size[geoms[:-1], 1], model.geom_size[geoms[1:], 1]) - inset
+    assert int(np.sum(radius < width)) == capped
+    # where uncut, the very same number as before the cut (the same bits for those bodies)
+    assert np.array_equal(radius[radius >= width], width[radius >= width])
+
+
 def test_a_body_at_the_beds_wall_stops_the_run():
     # the 28 cm robot over a 3 cm pile: its boxes reach past the walls; the coupling refuses
     # to place them (a swim through a wall would be reported as a swim), naming the wall

@@ -4,7 +4,9 @@ The segments of the body (the box geoms ``segment_i`` of :mod:`sandfish.models`)
 intruders of the DEM (:class:`sandfish.dem.intruders.BoxBodies`), and so is a vertical
 cylinder at each joint (the "knuckle": radius the narrower segment's half width, height its
 height, both less :data:`KNUCKLE_INSET` grain radii, centred on the hinge axis, moving with
-the segment behind the joint). Without the
+the segment behind the joint; its radius no more than the joint's distance to the head's front
+face and to the tail's back face, less the same inset, so that the body ends where its end
+segments do: :func:`joint_distances_to_ends`). Without the
 knuckles the wedge that opens between two boxes on the outer side of a bent joint fills with
 grains that are then crushed as the joint straightens (measured on the tiny robot bed: 2.2 mm
 overlaps, +-83 N between segments 0 and 1 after 0.125 s); the robot's lycra skin and the
@@ -83,8 +85,8 @@ from sandfish.validation import check_in_range
 __all__ = ["BedSize", "MODES", "RELAX_TIME", "KNUCKLE_INSET", "WALL_CLEARANCE",
            "BED_DECIMALS", "BedTooSmall", "EXCHANGE_DEM_STEPS", "COUPLING_MUJOCO_DT",
            "CouplingNumerics", "RingMeter", "Coupling", "BedPlan", "swim_reach", "plan_bed",
-           "segment_geoms", "insert_body", "packing_near_bodies", "DemSwim", "swim_dem",
-           "mode_table", "drag_segment"]
+           "segment_geoms", "joint_distances_to_ends", "insert_body", "packing_near_bodies",
+           "DemSwim", "swim_dem", "mode_table", "drag_segment"]
 
 RELAX_TIME = 0.01  # s, bed re-settling around the body held still (the rod drag's 10 ms)
 # Of the smallest grain radius: deeper than a resting grain's overlap on a face (~1e-5 m in
@@ -258,6 +260,21 @@ class RingMeter:
         return meter
 
 
+def joint_distances_to_ends(model, geoms, joints) -> tuple[np.ndarray, np.ndarray]:
+    """For each hinge of ``joints`` (ids), its distance (m) to the front face of the head
+    segment ``geoms[0]`` and to the back face of the tail segment ``geoms[-1]``, along the
+    straight body (the model's ``qpos0``; each segment box's x axis points forward)."""
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    head, tail = int(geoms[0]), int(geoms[-1])
+    axis = data.geom_xmat[head].reshape(3, 3)[:, 0]
+    nose = data.geom_xpos[head] + axis * model.geom_size[head, 0]
+    end = data.geom_xpos[tail] - data.geom_xmat[tail].reshape(3, 3)[:, 0] * model.geom_size[
+        tail, 0]
+    anchors = data.xanchor[np.asarray(joints, dtype=int)].reshape(-1, 3)
+    return (nose - anchors) @ axis, (anchors - end) @ axis
+
+
 class Coupling:
     """One MuJoCo model and one :class:`DemSystem`, exchanged every interval (module docstring).
 
@@ -301,6 +318,12 @@ class Coupling:
         # the knuckle too: a third of the tapered sandfish's side, 2.4 mm segments)
         inset = KNUCKLE_INSET * float(np.min(system.rad)) if system.n else 0.0
         radius = np.minimum(size[kn, 1], size[kn + 1, 1]) - inset
+        # and no longer than the joint's distance to the head's front face or the tail's back
+        # face, less the same inset: a knuckle reaches no further along the body than its ends
+        # (the uniform sandfish's segments are 2.4 mm long and 16 mm wide, and a full knuckle
+        # at its first joint stood 5.6 mm ahead of the flat head: a rounded nose of 8 mm radius)
+        front, back = joint_distances_to_ends(model, self.geoms, self.joints)
+        radius = np.minimum(radius, np.minimum(front, back) - inset)
         knuckle_half = np.stack([np.minimum(size[kn, 2], size[kn + 1, 2]) - inset, radius,
                                  radius], axis=1).reshape(-1, 3)
         self.half = np.concatenate([size, knuckle_half])
