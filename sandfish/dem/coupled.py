@@ -297,6 +297,8 @@ class Coupling:
         self.geoms = np.asarray(geoms, dtype=int)
         m = len(self.geoms)
         self.bodies = model.geom_bodyid[self.geoms]
+        if len(set(self.bodies.tolist())) != m:
+            raise ValueError("each segment geom must sit in a body of its own")
         self.offset = np.asarray(offset, dtype=float)
         self.dem_steps = int(dem_steps)
         self.mujoco_substeps = int(mujoco_substeps)
@@ -407,11 +409,11 @@ class Coupling:
         (N m) of its box and knuckle, from the DEM bodies' loads (torque about their centres)."""
         m = len(self.geoms)
         out = dem_load[:m].copy()
-        for k in range(m, len(self.owner)):
-            s = self.owner[k]
-            out[s, :3] += dem_load[k, :3]
-            out[s, 3:] += dem_load[k, 3:] + np.cross(self._centers[k] - self._centers[s],
-                                                     dem_load[k, :3])
+        own = self.owner[m:]  # each segment carries at most one knuckle: no index repeats
+        knuckle = dem_load[m:]
+        out[own, :3] += knuckle[:, :3]
+        out[own, 3:] += knuckle[:, 3:] + np.cross(self._centers[m:] - self._centers[own],
+                                                  knuckle[:, :3])
         return out
 
     def apply(self, load: np.ndarray) -> None:
@@ -420,10 +422,9 @@ class Coupling:
         d = self.data
         d.xfrc_applied[:] = 0.0
         arm = d.geom_xpos[self.geoms] - d.xipos[self.bodies]
-        for k, b in enumerate(self.bodies):
-            f = load[k, :3]
-            d.xfrc_applied[b, :3] += f
-            d.xfrc_applied[b, 3:] += load[k, 3:] + np.cross(arm[k], f)
+        f = load[:, :3]
+        d.xfrc_applied[self.bodies, :3] += f  # one segment per body: no index repeats
+        d.xfrc_applied[self.bodies, 3:] += load[:, 3:] + np.cross(arm, f)
 
     def exchange(self, control: Callable[[float], np.ndarray] | None) -> np.ndarray:
         """One exchange: DEM over the interval with the segments moving at MuJoCo's velocities,
