@@ -121,20 +121,12 @@ def coupling_cost_of(run: DemSwim, exchanges: int = 40, repeats: int = 3,
         builds[name] = system.list_builds - start.list_builds
         return seconds
 
-    def bare_one_call():
-        system = copy.deepcopy(bare)
+    def one_call(name, start):
+        system = copy.deepcopy(start)
         t0 = time.perf_counter()
         system.step(steps * exchanges)
         seconds = (time.perf_counter() - t0) / exchanges
-        builds["bare_one_call"] = system.list_builds - bare.list_builds
-        return seconds
-
-    def settled_one_call():
-        system = copy.deepcopy(settled)
-        t0 = time.perf_counter()
-        system.step(steps * exchanges)
-        seconds = (time.perf_counter() - t0) / exchanges
-        builds["settled_one_call"] = system.list_builds - settled.list_builds
+        builds[name] = system.list_builds - start.list_builds
         return seconds
 
     def one_build():
@@ -149,9 +141,10 @@ def coupling_cost_of(run: DemSwim, exchanges: int = 40, repeats: int = 3,
         for name, block in (("coupled", coupled),
                             ("dem_with_body", lambda: exchange_calls("dem_with_body", start_dem)),
                             ("bare_calls", lambda: exchange_calls("bare_calls", bare)),
-                            ("bare_one_call", bare_one_call),
+                            ("bare_one_call", lambda: one_call("bare_one_call", bare)),
                             ("list_build", one_build),
-                            *((("settled_one_call", settled_one_call),) if settled else ())):
+                            *((("settled_one_call", lambda: one_call("settled_one_call", settled)),)
+                              if settled else ())):
             best[name] = min(best.get(name, np.inf), block())
     n = start_dem.n
     bodies = start_dem.bodies
