@@ -6,9 +6,9 @@ defaults (sandfish.dem.coupled.EXCHANGE_DEM_STEPS DEM steps per exchange, COUPLI
 and once with each of the exchange interval and the MuJoCo step halved, and once with the DEM
 step changed by 1e-6 of itself (not a halving: how far two runs of one bed drift apart from a
 round-off-sized difference, the floor under which a change is not resolved). Each variant
-starts from the same poured bed; the study
-is repeated on the beds poured from ``--seeds``, so that a variant's change of eta, paired bed
-by bed, has a mean and a standard error over beds instead of one chaotic draw::
+starts from the same poured bed; the study is repeated on the beds poured from ``--seeds``, so
+that a variant's change of eta, paired bed by bed, has a mean and a standard error over beds
+instead of one chaotic draw::
 
     NUMBA_NUM_THREADS=1 python examples/dem_swim_convergence.py OUT_DIR [--body sandfish]
         [--seeds 0 1 2 3]
