@@ -99,3 +99,52 @@ def test_bed_checkpoint_is_reused_only_for_its_own_preparation(tmp_path):
     (tmp_path / "bed.npz.json").unlink()
     with pytest.raises(ValueError, match=r"bed.npz cannot be reused"):
         load_bed(path, bed_key(CFG))
+
+
+def test_a_finished_table_is_returned_without_pouring_its_bed(tmp_path, monkeypatch):
+    # every angle of the config is in the (verified) table: rod_drag returns its rows and its
+    # header and never asks for the bed (which may be long gone: an 80 MB checkpoint)
+    import importlib
+
+    # the module, not the package's rod_drag function of the same name
+    rod_drag_module = importlib.import_module("sandfish.dem.rod_drag")
+
+    def no_bed(*args, **kwargs):
+        raise AssertionError("a finished table needs no bed")
+
+    monkeypatch.setattr(rod_drag_module, "checkpointed_bed", no_bed)
+    cfg = dataclasses.replace(CFG, angles_deg=(0.0, 30.0, 60.0, 90.0))
+    path = tmp_path / "t.csv"
+    write_csv(path, ROWS, {**drag_setup(cfg), "grains": "8400", "volume_fraction": "0.6110"})
+    rows, meta = rod_drag_module.rod_drag(cfg, path, progress=False)
+    assert rows == ROWS and meta["grains"] == "8400"
+    # one angle more than the table holds: that one needs the bed
+    more = dataclasses.replace(cfg, angles_deg=(*cfg.angles_deg, 45.0))
+    with pytest.raises(AssertionError, match="needs no bed"):
+        rod_drag_module.rod_drag(more, path, progress=False)
+
+
+def test_plastic_drags_figure_s4s_rod_in_beds_scaled_to_the_grains():
+    from sandfish import media
+    from sandfish.dem.presets import get_preset
+    from sandfish.dem.rod_drag import PLASTIC_MODES, mode_config
+
+    for mode in ("tiny", "user", "paper"):
+        glass, plastic = mode_config(mode), mode_config(mode, "plastic-6mm")
+        assert glass is MODES[mode] and plastic is PLASTIC_MODES[mode]
+        assert plastic.preset == "plastic-6mm" and plastic.rod == media.ROD_6MM
+        # the clearances to the walls and under the rod, counted in grain diameters, within
+        # 20 % of the glass bed's (measured: 0.91-1.09)
+        d_glass = float(np.mean(get_preset("glass-3mm").grains.diameters))
+        d_plastic = float(np.mean(get_preset("plastic-6mm").grains.diameters))
+        def clearances(c, d):
+            """(to the side walls, under the rod) in grain diameters"""
+            return np.array([c.margin, c.fill_height - c.depth - 0.5 * c.rod.height]) / d
+
+        ratio = clearances(plastic, d_plastic) / clearances(glass, d_glass)
+        assert np.all(abs(ratio - 1) < 0.2), (mode, ratio)
+    assert mode_config("user", "plastic-6mm").depth == media.REFERENCE_DEPTH_M
+    with pytest.raises(ValueError, match="mode must be one of tiny, user, paper, got 'huge'"):
+        mode_config("huge", "plastic-6mm")
+    with pytest.raises(ValueError, match="preset must be one of"):
+        mode_config("user", "sand")

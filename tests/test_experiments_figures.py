@@ -118,6 +118,42 @@ def test_dem_lines_read_the_dem_summary():
     assert side.ours.startswith("2/0.4/-0.2/1.5")
     empty = dem_lines(dem_results(None))
     assert empty and all(ln.ours == NOT_YET for ln in empty)
+    # no plastic drag in the summary: its lines read "not yet measured"
+    assert [ln.ours for ln in lines if "6 mm plastic" in ln.quantity] == [NOT_YET]
+
+
+def test_dem_lines_compare_our_plastic_medium_with_table_s3s():
+    from sandfish import media
+
+    s3_side = dict(zip(("c_s", "c_f", "c_l", "gamma"), media.MEDIA["plastic-6mm"].side.as_tuple(),
+                       strict=True))
+    ours_side = dict(s3_side, c_f=0.5 * s3_side["c_f"], c_l=0.5 * s3_side["c_l"])
+    plastic = dict(grains=22301, volume_fraction=0.621, depth_m=0.076, speed_m_s=0.1,
+                   side=ours_side, cap=s3_side, side_r2=0.99, cap_r2=0.99,
+                   table_s3_side=s3_side, table_s3_cap=s3_side, eta_rft=0.7,
+                   eta_rft_table_s3=0.7, eta_rft_robot=0.763, eta_rft_robot_table_s3=0.793)
+    fit = {"c_s": 1.0, "c_f": 0.2, "c_l": -0.1, "gamma": 1.5}
+    pack = dict(grains=100, volume_fraction=0.605, depth_m=0.038, speed_m_s=0.1, side=fit,
+                cap=fit, side_r2=0.99, cap_r2=0.9, table_s3_side=fit, table_s3_cap=fit,
+                eta_rft=0.655, eta_rft_table_s3=0.655)
+    summary = {"mode": "user", "packings": {"lp": pack, "cp": pack}, "collisions": {},
+               "speed_check": [], "plastic": plastic}
+    dem = dem_results(summary)
+    # the sides' F_par halved, F_perp kept: half the share, the same F_perp shape
+    psi = np.linspace(0.0, 0.5 * np.pi, 10001)
+    law = media.MEDIA["plastic-6mm"].side
+    share = np.max(law.parallel(psi)) / law.perpendicular(0.5 * np.pi)
+    assert dem["plastic"]["table_s3_side_par_share"] == pytest.approx(share, rel=1e-4)
+    assert dem["plastic"]["side_par_share"] == pytest.approx(0.5 * share, rel=1e-4)
+    assert dem["plastic"]["side_perp_shape_gap"] == pytest.approx(0.0, abs=1e-12)
+    lines = {ln.quantity: ln for ln in dem_lines(dem)}
+    eta = lines["eta of the continuous robot body, A/lambda 0.2, from the DEM-derived 6 mm medium"]
+    paper = target("rft.eta_robot_continuous").value
+    assert eta.paper == f"{paper:.2f}" and eta.verdict == "no" and "0.793" in eta.note
+    side = lines["eq. 20 side C_S/C_F/C_L/gamma (N), 6 mm plastic LP (figure S4 rod)"]
+    # at table S3's depth, no scaling; the shares in the note
+    assert side.ours.startswith("3.21/0.67/-0.41/2.79")
+    assert f"{0.5 * share:.3f} against table S3's {share:.3f}" in side.note
 
 
 def test_dem_summary_is_read_from_the_path_given(tmp_path):

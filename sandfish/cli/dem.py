@@ -25,7 +25,9 @@ def register(subparsers) -> None:
 
     r = sub.add_parser("rod-drag", help="drag the square rod through a settled bed, write CSV")
     r.add_argument("--mode", default="user", choices=("tiny", "user", "paper"))
-    r.add_argument("--preset", default=None, choices=preset_names())
+    r.add_argument("--preset", default=None, choices=preset_names(),
+                   help="grains (default glass-3mm); the rod and the bed follow them: "
+                        "plastic-6mm drags figure S4's 7 cm rod")
     r.add_argument("--packing", default="lp", choices=("lp", "cp"))
     r.add_argument("--shape", default=None, choices=("box", "cylinder"))
     r.add_argument("--angles", type=float, nargs="+", default=None, help="psi values, degrees")
@@ -100,11 +102,11 @@ def register(subparsers) -> None:
 
 
 def _config(args):
-    from sandfish.dem.rod_drag import MODES
+    from sandfish.dem.rod_drag import mode_config
 
-    cfg = MODES[args.mode]
+    cfg = mode_config(args.mode, getattr(args, "preset", None) or "glass-3mm")
     changes = {"packing": args.packing, "seed": args.seed}
-    for key in ("preset", "shape", "depth", "speed"):
+    for key in ("shape", "depth", "speed"):
         v = getattr(args, key, None)
         if v is not None:
             changes[key] = v

@@ -4,9 +4,11 @@
 reproduce-dem``) runs, each step resumable from ``--work``:
 
 1. the table S1 collision for both presets;
-2. rod drags in the ``user`` mode (``tiny`` with ``--quick``) in LP and CP 3 mm glass;
-3. eq. 20 refits of both tables, stored as media (JSON), and the RFT wave efficiency at
-   A/lambda = 0.22 (flat head, as the paper's 0.66 / 0.59) with each;
+2. rod drags in the ``user`` mode (``tiny`` with ``--quick``) in LP and CP 3 mm glass, and
+   figure S4's rod in LP 6 mm plastic;
+3. eq. 20 refits of the three tables, stored as media (JSON), and the RFT wave efficiency at
+   A/lambda = 0.22 (flat head, as the paper's 0.66 / 0.59) with each; with the plastic one
+   also the continuous robot body's (figure 5b, 0.56);
 4. the speed check: the mode's LP bed, psi = 90, at 5 / 10 / 20 cm/s.
 
 It writes the tables and media into ``--out`` and a ``summary.json`` there, which
@@ -25,9 +27,10 @@ from pathlib import Path
 from sandfish import rft
 from sandfish.dem.collide import collide
 from sandfish.dem.contact import CONTACT_VERSION
-from sandfish.dem.fit import fit_table, save_medium
+from sandfish.dem.fit import fit_table, load_medium, save_medium
 from sandfish.dem.presets import PRESETS
-from sandfish.dem.rod_drag import MODES, drag_once, prepare_bed, rod_drag
+from sandfish.dem.rod_drag import MODES, DragConfig, drag_once, mode_config, prepare_bed, rod_drag
+from sandfish.experiments.figures import ROBOT_A_OVER_LAMBDA, ROBOT_RFT_BODY
 from sandfish.io import write_json_atomic
 
 __all__ = ["reproduce_dem", "SPEEDS_M_S"]
@@ -62,6 +65,28 @@ def _speed_check(work: Path, mode: str, progress: bool) -> list[dict]:
     return rows
 
 
+def _drag_and_fit(cfg: DragConfig, table: Path, name: str, out: Path, progress: bool) -> dict:
+    """Drag (or resume) the rod of ``cfg`` into ``table``, refit eq. 20 as medium ``name``, copy
+    the table and the medium into ``out``; the summary's entry for them."""
+    t0 = time.perf_counter()
+    _, meta = rod_drag(cfg, table, progress=progress)
+    outcome = fit_table(table, name=name)
+    medium_path = save_medium(out / f"{table.stem}-medium.json", outcome.medium)
+    shutil.copyfile(table, out / table.name)
+    ref = outcome.reference
+    return {
+        "grains": int(meta["grains"]), "volume_fraction": float(meta["volume_fraction"]),
+        "depth_m": float(meta["depth_m"]), "speed_m_s": float(meta["speed_m_s"]),
+        "wall_time_s": float(meta.get("wall_time_s", time.perf_counter() - t0)),
+        "side": _constants(outcome.medium.side), "cap": _constants(outcome.medium.cap),
+        "side_r2": outcome.side.r_squared, "cap_r2": outcome.cap.r_squared,
+        "table_s3_side": _constants(ref.side), "table_s3_cap": _constants(ref.cap),
+        "eta_rft": rft.wave_efficiency(A_OVER_LAMBDA, outcome.medium, head_drag=1.0),
+        "eta_rft_table_s3": rft.wave_efficiency(A_OVER_LAMBDA, ref, head_drag=1.0),
+        "medium_file": medium_path.name, "table_file": table.name,
+    }
+
+
 def reproduce_dem(work: str | Path = "out/dem", out: str | Path = "docs/dem", *,
                   quick: bool = False, progress: bool = True) -> dict:
     """Run (or resume) every step; returns the summary also written to ``out/summary.json``."""
@@ -75,24 +100,20 @@ def reproduce_dem(work: str | Path = "out/dem", out: str | Path = "docs/dem", *,
         summary["collisions"][preset] = res.as_dict()
     for packing in ("lp", "cp"):
         cfg = dataclasses.replace(MODES[mode], packing=packing)
-        table = work / f"{mode}-{packing}.csv"
-        t0 = time.perf_counter()
-        _, meta = rod_drag(cfg, table, progress=progress)
-        outcome = fit_table(table, name=f"dem-glass-3mm-{packing}")
-        medium_path = save_medium(out / f"{mode}-{packing}-medium.json", outcome.medium)
-        shutil.copyfile(table, out / table.name)
-        ref = outcome.reference
-        summary["packings"][packing] = {
-            "grains": int(meta["grains"]), "volume_fraction": float(meta["volume_fraction"]),
-            "depth_m": float(meta["depth_m"]), "speed_m_s": float(meta["speed_m_s"]),
-            "wall_time_s": float(meta.get("wall_time_s", time.perf_counter() - t0)),
-            "side": _constants(outcome.medium.side), "cap": _constants(outcome.medium.cap),
-            "side_r2": outcome.side.r_squared, "cap_r2": outcome.cap.r_squared,
-            "table_s3_side": _constants(ref.side), "table_s3_cap": _constants(ref.cap),
-            "eta_rft": rft.wave_efficiency(A_OVER_LAMBDA, outcome.medium, head_drag=1.0),
-            "eta_rft_table_s3": rft.wave_efficiency(A_OVER_LAMBDA, ref, head_drag=1.0),
-            "medium_file": medium_path.name, "table_file": table.name,
-        }
+        entry = _drag_and_fit(cfg, work / f"{mode}-{packing}.csv", f"dem-glass-3mm-{packing}",
+                              out, progress)
+        summary["packings"][packing] = entry
+    # the robot's medium (figure S4's rod in 6 mm plastic); its eta is figure 5b's continuous
+    # robot body (A/lambda 0.2, 28 x 3 x 3.7 cm) under the refitted law, head drag as fitted
+    cfg = mode_config(mode, "plastic-6mm")
+    entry = _drag_and_fit(cfg, work / f"{mode}-plastic-lp.csv", "dem-plastic-6mm-lp", out,
+                          progress)
+    medium = load_medium(out / entry["medium_file"])
+    entry["eta_rft_robot"] = rft.wave_efficiency(ROBOT_A_OVER_LAMBDA, medium, head_drag=1.0,
+                                                 **ROBOT_RFT_BODY)
+    entry["eta_rft_robot_table_s3"] = rft.wave_efficiency(
+        ROBOT_A_OVER_LAMBDA, "plastic-6mm", head_drag=1.0, **ROBOT_RFT_BODY)
+    summary["plastic"] = entry
     summary["speed_check"] = _speed_check(work, mode, progress)
     write_json_atomic(out / "summary.json", summary)
     return summary

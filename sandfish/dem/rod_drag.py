@@ -38,10 +38,10 @@ from sandfish.dem.presets import get_preset
 from sandfish.integrity import CHECKSUM_FIELD, bytes_digest, read_checked_table
 from sandfish.io import write_text_atomic
 
-__all__ = ["DragConfig", "DragResult", "MODES", "drag_once", "rod_drag", "prepare_bed",
-           "insert_rod", "result_from_series", "relax_and_travel_steps", "drag_setup",
-           "write_csv", "read_csv", "CSV_COLUMNS", "bed_key", "resumed_rows",
-           "checkpointed_bed", "table_meta"]
+__all__ = ["DragConfig", "DragResult", "MODES", "PLASTIC_MODES", "mode_config", "drag_once",
+           "rod_drag", "prepare_bed", "insert_rod", "result_from_series",
+           "relax_and_travel_steps", "drag_setup", "write_csv", "read_csv", "CSV_COLUMNS",
+           "bed_key", "resumed_rows", "checkpointed_bed", "table_meta"]
 
 
 CSV_COLUMNS = ("psi_deg", "depth_m", "speed_m_s", "side_perp_N", "side_par_N", "cap_perp_N",
@@ -116,13 +116,39 @@ class DragConfig:
 
 # Ref: section 3 (rod 1.6 x 1.6 x 4 cm), supplement figure S1 (depth 7.6 cm), table S1 (granular
 # volume 25 x 24 x 17 cm). "tiny" is for tests, "user" for a laptop, "paper" for a cluster.
+_SEVEN_ANGLES = (0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0)
 MODES: dict[str, DragConfig] = {
     "tiny": DragConfig(),
     "user": DragConfig(depth=0.04, speed=0.1, travel=0.04, margin=0.02, fill_height=0.07,
-                       angles_deg=(0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0)),
+                       angles_deg=_SEVEN_ANGLES),
     "paper": DragConfig(depth=media.REFERENCE_DEPTH_M, speed=0.1, travel=0.1, margin=0.05,
                         fill_height=0.17, angles_deg=tuple(float(a) for a in range(0, 91, 10))),
 }
+# Ref: figure S4 (rod 1.6 x 1.6 x 7 cm in loosely packed 6 mm plastic; table S3's 6 mm rows are
+# fitted to it). The beds keep the glass beds' clearances counted in grains (user: 6.8 grains to
+# the walls, 7 under the rod; 34 grains of travel in paper mode), around the longer rod; user mode
+# drags at media.REFERENCE_DEPTH_M, the depth the RFT reads table S3 at (22,301 grains).
+PLASTIC_MODES: dict[str, DragConfig] = {
+    "tiny": DragConfig(preset="plastic-6mm", rod=media.ROD_6MM, depth=0.03, travel=0.02,
+                       margin=0.02, fill_height=0.06),
+    "user": DragConfig(preset="plastic-6mm", rod=media.ROD_6MM, depth=media.REFERENCE_DEPTH_M,
+                       speed=0.1, travel=0.06, margin=0.04, fill_height=0.125,
+                       angles_deg=_SEVEN_ANGLES),
+    "paper": DragConfig(preset="plastic-6mm", rod=media.ROD_6MM, depth=media.REFERENCE_DEPTH_M,
+                        speed=0.1, travel=0.2, margin=0.1, fill_height=0.24,
+                        angles_deg=tuple(float(a) for a in range(0, 91, 10))),
+}
+_MODES_BY_PRESET = {"glass-3mm": MODES, "plastic-6mm": PLASTIC_MODES}
+
+
+def mode_config(mode: str, preset: str = "glass-3mm") -> DragConfig:
+    """The rod drag of ``mode`` ("tiny", "user" or "paper") in the grains of ``preset``: in
+    3 mm glass section 3's 4 cm rod (:data:`MODES`), in 6 mm plastic figure S4's 7 cm rod in
+    beds scaled to the grains (:data:`PLASTIC_MODES`)."""
+    by_mode = _MODES_BY_PRESET.get(get_preset(preset).name)
+    if mode not in by_mode:
+        raise ValueError(f"mode must be one of {', '.join(by_mode)}, got {mode!r}")
+    return by_mode[mode]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -315,17 +341,22 @@ def rod_drag(cfg: DragConfig, out: str | os.PathLike, *, progress: bool = True,
     """Prepare the bed, drag the rod at every angle of ``cfg``, write the CSV to ``out``.
 
     Checkpoints: the settled bed (``<out>.bed.npz``) and the rows finished so far (``out``
-    itself, rewritten atomically after every angle). With ``resume`` a rerun reuses both.
+    itself, rewritten atomically after every angle). With ``resume`` a rerun reuses both; a
+    table that holds every angle already is returned as it stands (rows and header, verified),
+    without its bed.
     """
     out = Path(out)
     t0 = time.perf_counter()
     bed_path = out.with_name(out.name + ".bed.npz")
     setup = drag_setup(cfg)
     done = {r.psi_deg: r for r in resumed_rows(out, setup, resume)}
+    todo = [a for a in cfg.angles_deg if a not in done]
+    if done and not todo:
+        _, meta = read_csv(out, verify=True)
+        return [done[a] for a in cfg.angles_deg], meta
     bed = checkpointed_bed(cfg, bed_path, resume, progress)
     meta = table_meta(setup, bed)
     results = [done[a] for a in cfg.angles_deg if a in done]
-    todo = [a for a in cfg.angles_deg if a not in done]
     for psi in tqdm(todo, desc="angles", disable=not progress):
         results.append(drag_once(bed, cfg, psi, progress=progress))
         results.sort(key=lambda r: r.psi_deg)

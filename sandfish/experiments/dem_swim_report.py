@@ -72,7 +72,8 @@ SWIM_LAW_MEDIUM = "swim-law-medium.json"
 #: DEM eta (:func:`sandfish.dem.fit.save_medium` JSON as well).
 SIDES_FACTOR_MEDIUM = "sides-factor-medium.json"
 _DEM_ROD_MEDIA = {"glass-3mm-lp": Path("docs") / "dem" / "user-lp-medium.json",
-                  "glass-3mm-cp": Path("docs") / "dem" / "user-cp-medium.json"}
+                  "glass-3mm-cp": Path("docs") / "dem" / "user-cp-medium.json",
+                  "plastic-6mm": Path("docs") / "dem" / "user-plastic-lp-medium.json"}
 
 
 # Each cycle swum lengthens the bed by a wavelength (sandfish.dem.coupled.swim_reach): 1.5

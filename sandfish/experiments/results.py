@@ -29,7 +29,7 @@ from sandfish.experiments.figures import (
     THRUST_SCALE,
 )
 from sandfish.experiments.panels import dive_values
-from sandfish.media import REFERENCE_DEPTH_M, TABLE_S2
+from sandfish.media import REFERENCE_DEPTH_M, TABLE_S2, ForceFit
 from sandfish.models.constants import ROBOT_SEGMENTS, SANDFISH_LENGTH
 from sandfish.targets import target
 
@@ -302,8 +302,38 @@ def dem_results(summary: dict | None) -> dict | None:
             "grains": max(r.get("grains", 0) for r in rows if r["depth_m"] == depth),
             "rises": [abs(by_v[b] - by_v[a]) / by_v[a] for a, b in zip(vs, vs[1:],
                                                                         strict=False)]})
+    plastic = summary.get("plastic")
+    if plastic is not None:
+        plastic = dict(plastic, depth_scale=REFERENCE_DEPTH_M / plastic["depth_m"],
+                       side_par_share=_par_share(plastic["side"]),
+                       table_s3_side_par_share=_par_share(plastic["table_s3_side"]),
+                       side_perp_shape_gap=_perp_shape_gap(plastic["side"],
+                                                           plastic["table_s3_side"]))
     return {"mode": summary["mode"], "collisions": summary["collisions"], "packings": packings,
-            "speed_check": speed}
+            "speed_check": speed, "plastic": plastic}
+
+
+def _fit(side: dict) -> ForceFit:
+    return ForceFit(side["c_s"], side["c_f"], side["c_l"], side["gamma"])
+
+
+_PSI = np.linspace(0.0, 0.5 * np.pi, 181)
+
+
+def _perp_shape_gap(side: dict, other: dict) -> float:
+    """The largest difference over psi of F_perp(psi) / F_perp(90 deg) between two eq. 20
+    sides' laws."""
+    a, b = _fit(side), _fit(other)
+    return float(np.max(np.abs(a.perpendicular(_PSI) / a.perpendicular(0.5 * np.pi)
+                               - b.perpendicular(_PSI) / b.perpendicular(0.5 * np.pi))))
+
+
+def _par_share(side: dict) -> float:
+    """The largest eq. 20 sides' F_par over psi in [0, 90 deg], over F_perp at 90 deg: how much
+    the rod's sides resist sliding along the axis against being pushed across it (the ratio
+    that sets eta, section 5)."""
+    fit = _fit(side)
+    return float(np.max(fit.parallel(_PSI)) / fit.perpendicular(0.5 * np.pi))
 
 
 def load_dem_summary(path) -> dict | None:

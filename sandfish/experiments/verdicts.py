@@ -417,6 +417,44 @@ def _fits_text(ours: dict, paper: dict, scale: float):
     return mine, theirs
 
 
+def _plastic_lines(L: _Lines, s: str, model: str, p: dict | None) -> None:
+    """Figure S4's rod in our 6 mm plastic bed: table S3's 6 mm rows are the paper's own DEM
+    of that rod, so these lines compare our medium with theirs where the robot swims."""
+    if p is None:
+        L.info(s, "eq. 20 fits, 6 mm plastic (figure S4 rod)", "table S3", NOT_YET, model,
+               NOT_YET, "run `make reproduce-dem` (docs/dem/summary.json)")
+        return
+    where = (f"ours refitted at {p['depth_m'] * 100:.1f} cm, {p['speed_m_s'] * 100:.0f} cm/s"
+             + ("" if abs(p["depth_scale"] - 1.0) < 1e-9 else
+                f", scaled linearly to {100 * REFERENCE_DEPTH_M:g} cm")
+             + f"; {p['grains']} grains")
+    L.info(s, "volume fraction, 6 mm plastic LP bed (user mode)", "'loosely packed' (figure "
+           "S4), no number", f"{p['volume_fraction']:.3f}", model, "-",
+           "poured and settled as the glass LP bed (sandfish.dem.bed); with table S1's mu_pp = "
+           "0.08 the plastic grains settle denser than the 0.60 of 3 mm LP glass")
+    for face in ("side", "cap"):
+        mine, theirs = _fits_text(p[face], p[f"table_s3_{face}"], p["depth_scale"])
+        extra = ""
+        if face == "side":
+            extra = (f". Shape: F_perp(psi) / F_perp(90 deg) within "
+                     f"{p['side_perp_shape_gap']:.3f} of table S3's, but "
+                     f"the sides' largest F_par / F_perp(90 deg) is {p['side_par_share']:.3f} "
+                     f"against table S3's {p['table_s3_side_par_share']:.3f}: against being "
+                     "pushed across it, our grains resist sliding along the rod "
+                     f"{p['side_par_share'] / p['table_s3_side_par_share']:.2f} times as much "
+                     "as the paper's")
+        L.info(s, f"eq. 20 {face} C_S/C_F/C_L/gamma (N), 6 mm plastic LP (figure S4 rod)",
+               f"{theirs} (table S3)", mine, model, "-",
+               f"{where}; R^2 {p[face + '_r2']:.3f}{extra}.")
+    paper = target("rft.eta_robot_continuous")
+    L.compare(s, f"eta of the continuous robot body, A/lambda {ROBOT_A_OVER_LAMBDA:g}, from the "
+              "DEM-derived 6 mm medium", f"{paper.value:.2f}", paper.value, 0.01,
+              p["eta_rft_robot"], "RFT eq. 3.5 on the DEM medium",
+              f"table S3 medium in the same RFT: {p['eta_rft_robot_table_s3']:.3f}.",
+              explain_miss="our weaker F_par raises eta, our stronger end cap lowers it; "
+              "neither law reaches the paper's 0.56 on this body (see the robot's RFT row).")
+
+
 def dem_lines(dem: dict | None) -> list[Line]:
     """The DEM targets from :func:`sandfish.experiments.results.dem_results` (None: the DEM
     summary is absent, every line "not yet measured")."""
@@ -465,9 +503,10 @@ def dem_lines(dem: dict | None) -> list[Line]:
         L.compare(s, f"eta at A/lambda {ANIMAL_A_OVER_LAMBDA:g} from the DEM-derived medium, "
                   f"{packing.upper()}", f"{paper:.2f}", paper, 0.01, p["eta_rft"],
                   "RFT eq. 3.5 on the DEM medium",
-                  f"table S3 medium in the same RFT: {p['eta_rft_table_s3']:.3f}",
+                  f"table S3 medium in the same RFT: {p['eta_rft_table_s3']:.3f}.",
                   explain_miss="eta depends only on the shape of the force laws (ratios), "
                   "which our smaller, shallower beds change (see the fits).")
+    _plastic_lines(L, s, model, dem.get("plastic"))
     below = 100 * target("dem.speed_independent_below").value
     for check in dem["speed_check"]:
         vs, rises = check["speeds_m_s"], check["rises"]
