@@ -180,6 +180,12 @@ def test_paper_container_takes_no_margin():
         plan_bed(ROBOT, "paper", margin=1.5)
 
 
+@pytest.mark.parametrize("mu", [-0.1, float("nan"), 10.5])
+def test_grain_friction_out_of_range_is_refused_by_name(mu):
+    with pytest.raises(ValueError, match=r"grain_friction must lie in \[0, 10\]"):
+        DemSwim(ROBOT, "tiny", grain_friction=mu)
+
+
 def test_coupling_numerics_refuse_a_fractional_exchange():
     with pytest.raises(ValueError, match="exchange_interval"):
         CouplingNumerics(exchange_interval=1.05e-4).resolve(7e-5)
@@ -281,6 +287,27 @@ def test_determinism_and_resume(robot_bed, tmp_path):
     np.savez(c_dir / "run.npz", **old)
     with pytest.raises(ValueError, match="older sandfish"):
         DemSwim(sc, "tiny", out=c_dir)
+
+
+@pytest.mark.slow
+def test_grain_friction_acts_from_the_insertion_and_is_part_of_the_setup(robot_bed, tmp_path):
+    sc = ROBOT.replace(samples_per_cycle=64)
+    plain = DemSwim(sc, "tiny", out=_run_dir(tmp_path, robot_bed, "plain"))
+    plain.run(stop_after=2)
+    rough_dir = _run_dir(tmp_path, robot_bed, "rough")
+    rough = DemSwim(sc, "tiny", out=rough_dir, grain_friction=0.16)
+    # the same bed and the same insertion: only the friction differs
+    assert rough.system.n == plain.system.n and rough.removed == plain.removed
+    assert plain.system.mu_pp == pytest.approx(0.08) and rough.system.mu_pp == 0.16
+    rough.run(stop_after=2)
+    assert rough.result()[1]["mu_pp"] == 0.16 and plain.result()[1]["mu_pp"] == 0.08
+    # the friction changes the grains' motion (not the walls': mu_wall stays table S1's)
+    assert not np.array_equal(rough.system.pos, plain.system.pos)
+    assert rough.system.mu_wall == plain.system.mu_wall
+    # resumed with its friction, refused with another
+    assert DemSwim(sc, "tiny", out=rough_dir, grain_friction=0.16).sample == 2
+    with pytest.raises(ValueError, match="another setup"):
+        DemSwim(sc, "tiny", out=rough_dir)
 
 
 @pytest.mark.slow

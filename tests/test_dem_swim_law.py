@@ -146,3 +146,25 @@ def test_the_per_segment_comparison_sees_a_weaker_back_half():
     np.testing.assert_allclose(law.magnitude_ratio[m // 2:], 0.6, rtol=1e-9)
     np.testing.assert_allclose(law.magnitude_ratio[:m // 2], 1.0, rtol=1e-9)
     np.testing.assert_allclose(law.angle_dem, same.angle_dem, rtol=1e-9)
+
+
+def test_side_law_ratios_compare_laws_per_unit_depth_and_area():
+    import dataclasses
+
+    from sandfish import media
+    from sandfish.dem.swim_law import side_law_ratios
+
+    lp = media.MEDIA["glass-3mm-lp"]
+    assert side_law_ratios(lp, lp) == pytest.approx((1.0, 1.0), rel=1e-12)
+    assert side_law_ratios(body_scaled(lp, 0.5), lp) == pytest.approx((0.5, 0.5), rel=1e-12)
+    # the same forces measured twice as deep: half the law per unit depth
+    deeper = dataclasses.replace(lp, reference_depth=2 * lp.reference_depth)
+    assert side_law_ratios(deeper, lp) == pytest.approx((0.5, 0.5), rel=1e-12)
+    # on a rod twice as long (twice the side area): half the stress
+    long_rod = dataclasses.replace(lp.rod, length=2 * lp.rod.length)
+    assert side_law_ratios(dataclasses.replace(lp, rod=long_rod), lp) == pytest.approx(
+        (0.5, 0.5), rel=1e-12)
+    # only the sides' F_par halved: F_perp kept
+    half_par = lp.with_fits(side=media.ForceFit(lp.side.c_s, 0.5 * lp.side.c_f,
+                                                0.5 * lp.side.c_l, lp.side.gamma))
+    assert side_law_ratios(half_par, lp) == pytest.approx((1.0, 0.5), rel=1e-12)

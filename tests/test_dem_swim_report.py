@@ -237,3 +237,34 @@ def test_a_check_against_a_missing_check_uses_the_table_run_that_ran_as_it(tmp_p
     (row,) = measure_checks(tmp_path / "checks", tmp_path / "runs")
     assert row["base"] == check.base and row["eta_change"] == pytest.approx(0.51 / 0.5 - 1.0)
     assert row["what"] == check.what
+
+
+def test_the_halving_over_beds_pairs_each_bed_with_its_own_run():
+    from sandfish.experiments.dem_swim_report import over_beds
+
+    def row(name, base, eta, base_eta, grains=1000, base_grains=1000):
+        return {"name": name, "base": base, "eta": eta, "base_eta": base_eta,
+                "eta_change": eta / base_eta - 1.0, "grains": grains,
+                "base_grains": base_grains}
+
+    lp4 = "sandfish-tapered-lp-4hz"
+    runs = [{"name": lp4, "eta": 0.50}]
+    checks = [row(f"{lp4}-exchange-half", lp4, 0.49, 0.50),
+              row(f"{lp4}-seed-2", lp4, 0.48, 0.50, grains=990),
+              row(f"{lp4}-seed-2-exchange-half", f"{lp4}-seed-2", 0.492, 0.48, 990, 990),
+              row(f"{lp4}-seed-3", lp4, 0.52, 0.50, grains=995),
+              # in another pour than its run: the spread of beds would be in its change
+              row(f"{lp4}-seed-3-exchange-half", f"{lp4}-seed-3", 0.50, 0.52, 996, 995),
+              # quartered, and the DEM step perturbed: not halvings at the defaults
+              row(f"{lp4}-exchange-quarter", lp4, 0.45, 0.50),
+              row(f"{lp4}-exchange-half-dem-dt-perturbed", f"{lp4}-exchange-half", 0.6, 0.49)]
+    beds = over_beds(checks, runs)
+    assert beds["halved"] == [f"{lp4}-exchange-half", f"{lp4}-seed-2-exchange-half"]
+    changes = [0.49 / 0.50 - 1, 0.492 / 0.48 - 1]
+    assert beds["changes"] == pytest.approx(changes)
+    assert beds["mean_change"] == pytest.approx(np.mean(changes))
+    assert beds["sem_change"] == pytest.approx(np.std(changes, ddof=1) / np.sqrt(2))
+    # the beds of the halvings: the table's and seed 2's
+    assert beds["beds_eta"] == [0.50, 0.48]
+    assert beds["beds_eta_sd"] == pytest.approx(np.std([0.50, 0.48], ddof=1))
+    assert over_beds(checks[:2], runs) is None

@@ -37,6 +37,9 @@ def register_swim(sub) -> None:
     s.add_argument("--exchange-interval", type=float, default=None,
                    help="s between exchanges (default sandfish.dem.coupled."
                         "EXCHANGE_DEM_STEPS DEM steps)")
+    s.add_argument("--mu-pp", type=float, default=None,
+                   help="grain-grain friction from the body's insertion on (default table S1's;"
+                        " the bed keeps the packing it settled to)")
     s.add_argument("--stop-after", type=int, default=None,
                    help="stop after this many samples (resume later from --out)")
     s.add_argument("--no-resume", action="store_true", help="ignore checkpoints in --out")
@@ -61,7 +64,8 @@ def dem_swim_command(args) -> int:
                   samples_per_cycle=args.samples_per_cycle)
     numerics = CouplingNumerics(args.dem_dt, args.mujoco_dt, args.exchange_interval)
     run = DemSwim(sc, args.mode, depth=args.depth, margin=args.bed_margin, numerics=numerics,
-                  out=args.out, progress=not args.quiet, resume=not args.no_resume)
+                  out=args.out, progress=not args.quiet, resume=not args.no_resume,
+                  grain_friction=args.mu_pp)
     run.run(stop_after=args.stop_after)
     out = run.write_results()
     if args.json:

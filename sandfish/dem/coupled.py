@@ -83,10 +83,10 @@ from sandfish.swim import PoseRecorder, bare_body, servo_targets
 from sandfish.validation import check_in_range
 
 __all__ = ["BedSize", "MODES", "RELAX_TIME", "KNUCKLE_INSET", "WALL_CLEARANCE",
-           "BED_DECIMALS", "BedTooSmall", "EXCHANGE_DEM_STEPS", "COUPLING_MUJOCO_DT",
-           "CouplingNumerics", "RingMeter", "Coupling", "BedPlan", "swim_reach", "plan_bed",
-           "segment_geoms", "joint_distances_to_ends", "insert_body", "packing_near_bodies",
-           "DemSwim", "swim_dem", "mode_table", "drag_segment"]
+           "BED_DECIMALS", "MAX_GRAIN_FRICTION", "BedTooSmall", "EXCHANGE_DEM_STEPS",
+           "COUPLING_MUJOCO_DT", "CouplingNumerics", "RingMeter", "Coupling", "BedPlan",
+           "swim_reach", "plan_bed", "segment_geoms", "joint_distances_to_ends", "insert_body",
+           "packing_near_bodies", "DemSwim", "swim_dem", "mode_table", "drag_segment"]
 
 RELAX_TIME = 0.01  # s, bed re-settling around the body held still (the rod drag's 10 ms)
 # Of the smallest grain radius: deeper than a resting grain's overlap on a face (~1e-5 m in
@@ -149,6 +149,9 @@ BED_DECIMALS = 6
 #: The largest ``margin`` of :func:`plan_bed`: a user bed 4 times as roomy around the sandfish
 #: holds about 20 times its grains (the default's 132,000: already an hour a cycle here).
 MAX_BED_MARGIN = 4.0
+#: The largest grain friction a swim takes (``DemSwim(grain_friction=...)``): the DEM's own
+#: bound on mu_pp (sandfish.dem.engine.DemSystem).
+MAX_GRAIN_FRICTION = 10.0
 
 # medium -> (DEM preset, packing)
 _MEDIUM_BED = {"glass-3mm-lp": ("glass-3mm", "lp"), "glass-3mm-cp": ("glass-3mm", "cp"),
@@ -622,7 +625,13 @@ class DemSwim:
     def __init__(self, scenario: Scenario, mode: str = "tiny", *, depth: float | None = None,
                  margin: float = 1.0, numerics: CouplingNumerics = CouplingNumerics(),
                  out: str | os.PathLike | None = None, still: bool = False,
-                 progress: bool = False, resume: bool = True):
+                 progress: bool = False, resume: bool = True,
+                 grain_friction: float | None = None):
+        if grain_friction is not None and not (math.isfinite(grain_friction)
+                                               and 0.0 <= grain_friction <= MAX_GRAIN_FRICTION):
+            raise ValueError(f"grain_friction must lie in [0, {MAX_GRAIN_FRICTION:g}], got "
+                             f"{grain_friction!r}")
+        self.grain_friction = None if grain_friction is None else float(grain_friction)
         self.plan = plan_bed(scenario, mode, depth, margin)
         self.margin = float(margin)
         # the scenario at the depth the body swims at (the RFT twin runs at the same depth)
@@ -655,6 +664,9 @@ class DemSwim:
         self.data.qvel[:] = 0.0
         mujoco.mj_forward(self.model, self.data)
         system, offset = insert_body(bed, self.model, self.data, self.plan, self.dem_dt)
+        if self.grain_friction is not None:
+            # the bed keeps the packing it settled to with table S1's friction
+            system.mu_pp = self.grain_friction
         self.surface_z = bed.surface_z
         self.coupling = Coupling(self.model, self.data, system, self.geoms, offset,
                                  self.dem_steps, self.mj_substeps)
@@ -775,7 +787,8 @@ class DemSwim:
         sc = self.scenario
         return (f"{sorted(sc.as_dict().items())!r} mode={self.mode} still={self.still} "
                 f"dem_dt={self.dem_dt!r} dem_steps={self.dem_steps} "
-                f"mj_substeps={self.mj_substeps} plan={self.plan!r}")
+                f"mj_substeps={self.mj_substeps} plan={self.plan!r}"
+                + ("" if self.grain_friction is None else f" mu_pp={self.grain_friction!r}"))
 
     def _load(self) -> None:
         with np.load(self.out / "run.npz", allow_pickle=False) as z:
@@ -846,7 +859,7 @@ class DemSwim:
                  "fill_height_m": float(self.plan.fill_height), "mode": self.mode,
                  "bed_margin": self.margin,
                  "dem_dt": self.dem_dt, "mujoco_dt": float(self.model.opt.timestep),
-                 "exchange_interval": c.interval}
+                 "exchange_interval": c.interval, "mu_pp": float(self.system.mu_pp)}
         return res, extra
 
 
@@ -895,16 +908,20 @@ class DemSwim:
 def swim_dem(scenario: Scenario, mode: str = "tiny", *, depth: float | None = None,
              margin: float = 1.0, numerics: CouplingNumerics = CouplingNumerics(),
              out: str | os.PathLike | None = None, still: bool = False, progress: bool = False,
-             resume: bool = True) -> tuple[SwimResult, dict, dict]:
+             resume: bool = True, grain_friction: float | None = None
+             ) -> tuple[SwimResult, dict, dict]:
     """Swim ``scenario`` in a DEM bed of ``mode`` (module docstring). With ``out`` the poured bed
     and a checkpoint after every sample are written there and a rerun resumes from them.
-    ``still`` holds the servos on the t = 0 shape (no gait) from rest.
+    ``still`` holds the servos on the t = 0 shape (no gait) from rest. ``grain_friction``:
+    the grains' mu_pp from the body's insertion on (None: table S1's; the bed is poured and
+    settled with table S1's either way, so it keeps that packing), one of the parameters that
+    "can be easily varied" in the simulation (section 8).
 
     Returns (the measured :class:`SwimResult`, the DEM's numbers: grains, steps, wall_time_s,
     momentum_residual, packing near the body, ...; the per-segment records of
     :meth:`DemSwim.segment_records`)."""
     run = DemSwim(scenario, mode, depth=depth, margin=margin, numerics=numerics, out=out,
-                  still=still, progress=progress, resume=resume)
+                  still=still, progress=progress, resume=resume, grain_friction=grain_friction)
     run.run()
     res, extra = run.result()
     return res, extra, run.segment_records()

@@ -45,7 +45,8 @@ from sandfish.media import FitReport, ForceFit, Medium, fit_force_law
 from sandfish.scenario import Scenario
 
 __all__ = ["RecordStates", "states_of_records", "RftAtRecords", "rft_at_records", "SwimLaw",
-           "fit_swim_law", "PAPER_BODY_SCALE", "body_scaled", "fit_body_scale"]
+           "fit_swim_law", "PAPER_BODY_SCALE", "body_scaled", "fit_body_scale",
+           "COMPARISON_PSI", "side_law_ratios"]
 
 _RECORD_KEYS = ("time", "depth", "velocity", "force", "axis")
 _POSE_KEYS = ("time", "head_yaw", "joint_angles", "snout")
@@ -185,7 +186,7 @@ class SwimLaw:
       cap_factor: the factor on the medium's end-cap law (least squares over
         ``cap_samples`` records of segments with a leading face).
       perp_ratio, par_ratio: mean refitted F_perp, F_par over the medium's own on psi in
-        [5, 90] deg.
+        [5, 90] deg (:func:`side_law_ratios`).
       magnitude_ratio: (M,) per segment, mean |F_DEM| over mean |F_RFT| (horizontal, table
         S3's law at the same states), head first.
       angle_dem, angle_rft: (M,) per segment, the mean angle (rad) between the force and -v
@@ -274,8 +275,7 @@ def fit_swim_law(records: dict, poses: dict, scenario: Scenario, *, min_speed: f
     medium = med.with_fits(side=fit, cap=ForceFit(cap.c_s * cap_factor, cap.c_f * cap_factor,
                                                   cap.c_l * cap_factor, cap.gamma),
                            name=name or f"{med.name}-dem-swim")
-    grid = np.radians(np.linspace(5.0, 90.0, 18))
-    own_perp, own_par = med.side_forces(grid)
+    perp_ratio, par_ratio = side_law_ratios(medium, med)
     total = np.linalg.norm((rft.side + rft.cap)[..., :2], axis=-1)
     dem = np.linalg.norm(force, axis=-1)
     n = moving.sum(axis=0)
@@ -292,10 +292,23 @@ def fit_swim_law(records: dict, poses: dict, scenario: Scenario, *, min_speed: f
 
     return SwimLaw(medium=medium, side=report, cap_factor=cap_factor,
                    side_samples=int(use.sum()), cap_samples=int(faced.sum()),
-                   perp_ratio=float(np.mean(fit.perpendicular(grid)) / np.mean(own_perp)),
-                   par_ratio=float(np.mean(fit.parallel(grid)) / np.mean(own_par)),
+                   perp_ratio=perp_ratio, par_ratio=par_ratio,
                    magnitude_ratio=ratio, angle_dem=mean_angle(force),
                    angle_rft=mean_angle((rft.side + rft.cap)[..., :2]))
+
+
+#: The angles (rad) over which one sides' law is compared with another: psi in [5, 90] deg.
+COMPARISON_PSI = np.radians(np.linspace(5.0, 90.0, 18))
+
+
+def side_law_ratios(medium: Medium, reference: Medium) -> tuple[float, float]:
+    """How strong ``medium``'s sides' law is against ``reference``'s: its mean F_perp and its
+    mean F_par over :data:`COMPARISON_PSI`, each over the reference's, as stresses per unit
+    depth (Pa/m: the rod law is linear in depth and acts per unit of the rod's side area), so
+    that laws measured on other rods or at other depths compare."""
+    (mp, ma), (rp, ra) = (np.asarray(m.side_stresses(COMPARISON_PSI)) / m.reference_depth
+                          for m in (medium, reference))
+    return float(np.mean(mp) / np.mean(rp)), float(np.mean(ma) / np.mean(ra))
 
 
 # Ref: section 5 and figure 6a: the RFT with "the net force on each element (excluding the

@@ -13,10 +13,13 @@ same depth (:func:`sandfish.swim.simulate`), which split the RFT's overshoot int
 1. ``rft_eta``: table S3's rod law (the paper's RFT); ``rft_body_half_eta``: its sides'
    force halved, the head's kept (the paper's correction, section 5, figure 6a);
 2. ``rft_dem_rod_eta``: the law fitted to the project's own DEM rod drags in an undisturbed
-   bed (``docs/dem/user-<packing>-medium.json``, 3 mm glass only): what our medium changes;
+   bed (``docs/dem/user-<packing>-medium.json`` for 3 mm glass, ``user-plastic-lp-medium.json``
+   for 6 mm plastic): what our medium changes;
 3. ``rft_swim_law_eta``: the law refitted to this run's own segment forces
    (:func:`sandfish.dem.swim_law.fit_swim_law`): what a local law can do at best, the grains
-   as the swimming body found them;
+   as the swimming body found them; ``swim_law_over_dem_rod``: its sides' F_perp and F_par
+   against the DEM rod law's (:func:`sandfish.dem.swim_law.side_law_ratios`), what swimming
+   through its own wake changes against a rod in the resting bed;
 4. ``body_scale``: the one factor on table S3's sides' law (head kept) that swims the scenario
    at the DEM's eta (:func:`sandfish.dem.swim_law.fit_body_scale`), saved as the run's
    ``sides-factor-medium.json`` (``sandfish swim --medium-file``: the correction at RFT cost);
@@ -48,7 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from sandfish.dem.fit import save_medium
-from sandfish.dem.swim_law import body_scaled, fit_body_scale, fit_swim_law
+from sandfish.dem.swim_law import body_scaled, fit_body_scale, fit_swim_law, side_law_ratios
 from sandfish.dem.swim_summary import collect
 from sandfish.io import atomic_path, write_json_atomic
 from sandfish.media import medium_from_dict
@@ -132,10 +135,10 @@ class Check:
     """A run of point ``base`` of :data:`POINTS` with one thing of the coupling or the bed
     changed (``what`` says which): the DEM step or the MuJoCo step (s), the DEM steps per
     exchange (None: the run's default), the bed's clearances times ``bed_margin``, the body's
-    ``depth`` (m; None: the model's burial depth), or the bed's ``seed`` (another pour of the
-    same bed). Its eta against the base run's tells whether the numbers of the table are
-    converged, free of the walls, how they depend on depth, and how far another bed moves
-    them."""
+    ``depth`` (m; None: the model's burial depth), the bed's ``seed`` (another pour of the
+    same bed), or the grains' friction (``grain_friction``, the medium itself). Its eta against
+    the base run's tells whether the numbers of the table are converged, free of the walls, how
+    they depend on depth, and how far another bed moves them."""
 
     name: str
     base: str
@@ -149,6 +152,8 @@ class Check:
     seed: int = 0
     #: the check whose run this one is compared with (None: the base point's run)
     against: str | None = None
+    #: the grains' mu_pp from the body's insertion on (None: table S1's)
+    grain_friction: float | None = None
 
     def point(self) -> Point:
         """The base point."""
@@ -212,6 +217,12 @@ CHECKS: tuple[Check, ...] = (
     Check("sandfish-tapered-lp-4hz-seed-1", "sandfish-tapered-lp-4hz",
           "another bed: poured from seed 1 (0 in the table), at 10-step exchanges and the "
           "MuJoCo step 1e-4 s", mujoco_dt=1e-4, exchange_steps=10, seed=1, against=_EX10_1E4),
+    # the medium, not the numerics: the robot in its bed with the grains' friction doubled
+    # from the insertion on (the sides' axial drag on figure S4's rod rises from 0.108 to
+    # 0.137 of F_perp(90 deg), table S3's 6 mm law: 0.172; examples/dem_rod_friction.py)
+    Check("robot-n7-1hz-mu-pp-0.16", "robot-n7-1hz",
+          "grains' friction mu_pp doubled from the insertion on (0.16; table S1: 0.08), in the "
+          "same bed", grain_friction=0.16),
     # not a halving: the DEM step changed by one part in a million, how far two runs of the same
     # bed drift apart from a round-off-sized difference over the run (the floor under which a
     # check's change is not resolved; examples/dem_swim_convergence.py does the same in tiny)
@@ -261,7 +272,8 @@ def open_run(point: Point | Check, out: Path, progress: bool = False):
             interval = point.exchange_steps * dem_dt
         numerics = CouplingNumerics(point.dem_dt, point.mujoco_dt, interval)
         return DemSwim(point.scenario(), "user", depth=point.depth, margin=point.bed_margin,
-                       numerics=numerics, out=out, progress=progress)
+                       numerics=numerics, out=out, progress=progress,
+                       grain_friction=point.grain_friction)
     return DemSwim(point.scenario(), "user", out=out, progress=progress)
 
 
@@ -316,6 +328,33 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
     return rows
 
 
+def over_beds(checks: list[dict], runs: list[dict]) -> dict | None:
+    """What the beds poured from other seeds say, from the rows of :func:`measure_checks` and
+    the table's runs: the exchange halved (2 DEM steps, the rest of the coupling at its
+    defaults), each against the run at the defaults in its own bed (same grains), as the mean
+    change and its standard error over the beds; and the spread of eta at the defaults over
+    those beds. None without two such halvings."""
+    by_name = {c.name: c for c in CHECKS}
+    halved = [row for row in checks if (
+        (c := by_name[row["name"]]).exchange_steps == 2 and c.dem_dt is None
+        and c.mujoco_dt is None and c.depth is None and c.bed_margin == 1.0
+        and c.grain_friction is None
+        and row["grains"] == row["base_grains"])]
+    if len(halved) < 2:
+        return None
+    changes = np.array([row["eta_change"] for row in halved])
+    base = {row["base"] for row in halved}
+    table = [e for e in runs if e["name"] in base]
+    reseeded = [row for row in checks if (c := by_name[row["name"]]).seed != 0
+                and row["name"] in base]
+    etas = [e["eta"] for e in table] + [row["eta"] for row in reseeded]
+    return {"halved": [row["name"] for row in halved], "changes": changes.tolist(),
+            "mean_change": float(changes.mean()),
+            "sem_change": float(changes.std(ddof=1) / math.sqrt(len(changes))),
+            "beds_eta": etas, "beds_eta_mean": float(np.mean(etas)),
+            "beds_eta_sd": float(np.std(etas, ddof=1)) if len(etas) > 1 else None}
+
+
 def _bed_of(check: Check) -> tuple:
     """What a check's bed is poured from: its seed, bed margin and depth (the table's runs:
     0, 1, None)."""
@@ -332,7 +371,8 @@ def _ran_as(result: dict, check: Check) -> bool:
     mujoco_dt = check.mujoco_dt or COUPLING_MUJOCO_DT
     substeps = math.ceil(steps * result["dem_dt"] / mujoco_dt - 1e-9)
     return (check.dem_dt is None and check.depth is None and check.bed_margin == 1.0
-            and check.seed == 0 and round(result["exchange_interval"] / result["dem_dt"]) == steps
+            and check.seed == 0 and check.grain_friction is None
+            and round(result["exchange_interval"] / result["dem_dt"]) == steps
             and math.isclose(result["mujoco_dt"], result["exchange_interval"] / substeps,
                              rel_tol=1e-9))
 
@@ -395,10 +435,12 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
         save_medium(folder / SWIM_LAW_MEDIUM, law.medium,
                     fitted_to=f"the DEM swim {point.name} (sandfish.dem.swim_law.fit_swim_law)")
         dem_rod = _DEM_ROD_MEDIA.get(sc.medium_name)
-        dem_rod_eta = None
+        dem_rod_eta = over_dem_rod = None
         if dem_rod is not None and (Path(root) / dem_rod).is_file():
             med = medium_from_dict(json.loads((Path(root) / dem_rod).read_text()))
             dem_rod_eta = _swim_eta(sc, med)
+            # what swimming through its own wake changes against the rod in the resting bed
+            over_dem_rod = list(side_law_ratios(law.medium, med))
         scale = _body_scale(sc, result["eta"])
         if scale is not None:
             save_medium(folder / SIDES_FACTOR_MEDIUM, body_scaled(sc.medium, scale),
@@ -409,7 +451,8 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
             "n_segments": sc.n_segments, "a_over_lambda": sc.a_over_lambda,
             "frequency": sc.frequency, "depth": sc.depth, "eta": result["eta"],
             "v_x": result["v_x"], "lambda": result["lambda"], "rft_eta": result["rft_eta"],
-            "rft_dem_rod_eta": dem_rod_eta, "rft_swim_law_eta": _swim_eta(sc, law.medium),
+            "rft_dem_rod_eta": dem_rod_eta, "swim_law_over_dem_rod": over_dem_rod,
+            "rft_swim_law_eta": _swim_eta(sc, law.medium),
             "rft_body_half_eta": _swim_eta(sc, body_scaled(sc.medium)),
             "body_scale": scale,
             "swim_law": law.as_dict(), "grains": result["grains"],
@@ -464,7 +507,7 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
     checked = {row["name"] for row in checks}
     return {"runs": entries, "eta_slope": eta_slopes(entries),
             "not_run": [p.name for p in POINTS if p.name not in done],
-            "checks": checks,
+            "checks": checks, "over_beds": over_beds(checks, entries),
             # a check is not run unless its run is there, or the table's run is its run
             "checks_not_run": [c.name for c in CHECKS if c.name not in checked
                                and not _is_table_run(runs_dir, c)],
@@ -530,7 +573,7 @@ def markdown(report: dict | None) -> list[str]:
            "body at the model's burial depth. The RFT columns swim the same scenario at the "
            "same depth through `simulate`: with table S3's law; with its sides' force halved, "
            "the head's kept (the paper's own correction, section 5 and figure 6a); with the "
-           "law of the project's DEM rod drags (3 mm glass); and with the law refitted to the "
+           "law of the project's DEM rod drags; and with the law refitted to the "
            "run's own segment forces (`sandfish.dem.swim_law`), its own and another run's.",
            "",
            "Each run's coupling: its MuJoCo step, its DEM steps per exchange, and the "
@@ -589,8 +632,9 @@ def markdown(report: dict | None) -> list[str]:
             "same state", "", "The RFT is table S3's law (`GranularForce`) at each record's "
             "state, rebuilt from the run's poses; quarters of the body from the head.", "",
             "| run | DEM over RFT force (mean magnitudes) by quarter | angle from -v, DEM (rad) "
-            "| angle from -v, RFT | swim law: F_perp, F_par over table S3's | cap factor |",
-            "|---|---|---|---|---|---|"]
+            "| angle from -v, RFT | swim law: F_perp, F_par over table S3's "
+            "| over the DEM rod law's (the rod in the resting bed) | cap factor |",
+            "|---|---|---|---|---|---|---|"]
 
     def quarters(values):
         arr = np.array([np.nan if x is None else x for x in values])
@@ -598,9 +642,12 @@ def markdown(report: dict | None) -> list[str]:
 
     for e in report["runs"]:
         seg, law = e["per_segment"], e["swim_law"]
+        rod = e.get("swim_law_over_dem_rod")
+        rod = "-" if rod is None else f"{rod[0]:.2f}, {rod[1]:.2f}"
         out.append(f"| {e['name']} | {quarters(seg['magnitude_ratio'])} | "
                    f"{quarters(seg['angle_dem'])} | {quarters(seg['angle_rft'])} | "
-                   f"{law['perp_ratio']:.2f}, {law['par_ratio']:.2f} | {law['cap_factor']:.2f} |")
+                   f"{law['perp_ratio']:.2f}, {law['par_ratio']:.2f} | {rod} | "
+                   f"{law['cap_factor']:.2f} |")
     checks = report.get("checks", [])
     if checks:
         out += ["", "### Checks: the coupling's steps, the bed's walls, the depth, the spread "
@@ -616,6 +663,19 @@ def markdown(report: dict | None) -> list[str]:
                        f"{_f(c['net_force_jitter'], 2)} | {_f(c['eta'])} | {_f(c['base_eta'])} | "
                        f"{100 * c['eta_change']:+.1f} % | {_f(c['rft_eta'])} "
                        f"({100 * c['rft_eta_change']:+.1f} %) |")
+    beds = report.get("over_beds")
+    if beds:
+        sd = beds["beds_eta_sd"]
+        out += ["", f"Over beds: the exchange halved in {len(beds['changes'])} beds, each "
+                "against the run at the defaults in its own bed ("
+                + ", ".join(beds["halved"]) + "): "
+                + ", ".join(f"{100 * c:+.1f}" for c in beds["changes"])
+                + f" %, mean {100 * beds['mean_change']:+.1f} +- "
+                f"{100 * beds['sem_change']:.1f} % (standard error). Eta at the defaults in "
+                f"those beds: {', '.join(f'{e:.3f}' for e in beds['beds_eta'])} (mean "
+                f"{beds['beds_eta_mean']:.3f}"
+                + ("" if sd is None else f", standard deviation {sd:.3f}, "
+                   f"{100 * sd / beds['beds_eta_mean']:.1f} %") + ")."]
     not_run = [*report["not_run"], *report.get("checks_not_run", [])]
     if not_run:
         out += ["", f"Not run yet: {', '.join(not_run)}."]
