@@ -417,7 +417,8 @@ def _fits_text(ours: dict, paper: dict, scale: float):
     return mine, theirs
 
 
-def _plastic_lines(L: _Lines, s: str, model: str, p: dict | None) -> None:
+def _plastic_lines(L: _Lines, s: str, model: str, p: dict | None,
+                   glass_lp_phi: float) -> None:
     """Figure S4's rod in our 6 mm plastic bed: table S3's 6 mm rows are the paper's own DEM
     of that rod, so these lines compare our medium with theirs where the robot swims."""
     if p is None:
@@ -430,8 +431,9 @@ def _plastic_lines(L: _Lines, s: str, model: str, p: dict | None) -> None:
              + f"; {p['grains']} grains")
     L.info(s, "volume fraction, 6 mm plastic LP bed (user mode)", "'loosely packed' (figure "
            "S4), no number", f"{p['volume_fraction']:.3f}", model, "-",
-           "poured and settled as the glass LP bed (sandfish.dem.bed); with table S1's mu_pp = "
-           "0.08 the plastic grains settle denser than the 0.60 of 3 mm LP glass")
+           f"{p['grains']} grains; poured and settled as the glass LP bed (sandfish.dem.bed), "
+           f"which settles at {glass_lp_phi:.3f}: table S1's grain friction is 0.08 here, "
+           "0.10 in glass")
     for face in ("side", "cap"):
         mine, theirs = _fits_text(p[face], p[f"table_s3_{face}"], p["depth_scale"])
         extra = ""
@@ -506,7 +508,7 @@ def dem_lines(dem: dict | None) -> list[Line]:
                   f"table S3 medium in the same RFT: {p['eta_rft_table_s3']:.3f}.",
                   explain_miss="eta depends only on the shape of the force laws (ratios), "
                   "which our smaller, shallower beds change (see the fits).")
-    _plastic_lines(L, s, model, dem.get("plastic"))
+    _plastic_lines(L, s, model, dem.get("plastic"), packs["lp"]["volume_fraction"])
     below = 100 * target("dem.speed_independent_below").value
     for check in dem["speed_check"]:
         vs, rises = check["speeds_m_s"], check["rises"]
