@@ -6,12 +6,14 @@ spring), every drag on a copy of one bed::
     NUMBA_NUM_THREADS=1 python examples/dem_rod_friction.py TABLE --mu-bp 0.15 0.45 \\
         --mu-pp 0.16 0.3 --tangential no_history
 
-``TABLE`` is a ``sandfish dem rod-drag --mode user --preset plastic-6mm --out TABLE`` table:
-its bed checkpoint (``TABLE.bed.npz``) is reused, or poured and saved there. The bed was
-settled with table S1's friction; a changed mu_pp or friction model acts from the rod's
+``TABLE`` is a ``sandfish dem rod-drag --mode user --preset plastic-6mm --out TABLE`` table: its
+bed checkpoint (``TABLE.bed.npz``) is reused, or poured and saved there. With ``--tables DIR``
+every setting is dragged at all the mode's angles as well and written as a rod-drag table
+``DIR/<setting>.csv`` (``sandfish dem fit`` refits eq. 20 to it: the RFT of that medium). The
+bed was settled with table S1's friction; a changed mu_pp or friction model acts from the rod's
 insertion on (10 ms of relaxation, then the drag). Prints one JSON object: per setting, the
-sides' F_par at psi = 0 and F_perp at psi = 90 (N) with their standard errors, and F_par / F_perp
-(table S3's 6 mm law: 0.52 / 3.02 N = 0.172). About 3 min per setting on one core.
+sides' F_par at psi = 0 and F_perp at psi = 90 (N) with their standard errors, and F_par /
+F_perp (table S3's 6 mm law: 0.52 / 3.02 N = 0.172). About 3 min per setting on one core.
 """
 
 from __future__ import annotations
@@ -22,7 +24,14 @@ import json
 from pathlib import Path
 
 from sandfish.dem.engine import TANGENTIAL_MODELS
-from sandfish.dem.rod_drag import PLASTIC_MODES, checkpointed_bed, drag_once
+from sandfish.dem.rod_drag import (
+    PLASTIC_MODES,
+    checkpointed_bed,
+    drag_once,
+    drag_setup,
+    table_meta,
+    write_csv,
+)
 
 
 def main() -> None:
@@ -31,6 +40,8 @@ def main() -> None:
     ap.add_argument("--mu-bp", type=float, nargs="*", default=[], help="rod-grain friction")
     ap.add_argument("--mu-pp", type=float, nargs="*", default=[], help="grain-grain friction")
     ap.add_argument("--tangential", nargs="*", default=[], choices=TANGENTIAL_MODELS)
+    ap.add_argument("--tables", default=None, help="folder for a full table per setting")
+    ap.add_argument("--skip-default", action="store_true", help="leave out table S1's setting")
     args = ap.parse_args()
     for mu in (*args.mu_bp, *args.mu_pp):
         if not 0.0 <= mu <= 2.0:
@@ -39,7 +50,7 @@ def main() -> None:
     table = Path(args.table)
     bed = checkpointed_bed(cfg, table.with_name(table.name + ".bed.npz"), resume=True,
                            progress=False)
-    settings = [("table S1", None, None)]
+    settings = [] if args.skip_default else [("table S1", None, None)]
     settings += [(f"mu_bp {mu:g}", "mu_bp", mu) for mu in args.mu_bp]
     settings += [(f"mu_pp {mu:g}", "mu_pp", mu) for mu in args.mu_pp]
     settings += [(f"tangential {t}", "tangential", t) for t in args.tangential]
@@ -50,7 +61,14 @@ def main() -> None:
             changed.system.set_tangential(value)
         elif key is not None:
             setattr(changed.system, key, value)
-        along, across = drag_once(changed, cfg, 0.0), drag_once(changed, cfg, 90.0)
+        if args.tables is not None:
+            rows = [drag_once(changed, cfg, psi) for psi in cfg.angles_deg]
+            by_psi = {r.psi_deg: r for r in rows}
+            along, across = by_psi[0.0], by_psi[90.0]
+            meta = {**table_meta(drag_setup(cfg), changed), "setting": label}
+            write_csv(Path(args.tables) / f"{label.replace(' ', '-')}.csv", rows, meta)
+        else:
+            along, across = drag_once(changed, cfg, 0.0), drag_once(changed, cfg, 90.0)
         out["runs"].append({
             "setting": label, "side_par_psi0_N": along.side_par_N,
             "side_par_psi0_sem_N": along.side_par_sem_N, "side_perp_psi90_N": across.side_perp_N,
