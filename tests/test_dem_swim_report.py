@@ -268,3 +268,37 @@ def test_the_halving_over_beds_pairs_each_bed_with_its_own_run():
     assert beds["beds_eta"] == [0.50, 0.48]
     assert beds["beds_eta_sd"] == pytest.approx(np.std([0.50, 0.48], ddof=1))
     assert over_beds(checks[:2], runs) is None
+
+
+def test_a_check_of_another_medium_has_the_twins_of_both_rod_laws(tmp_path):
+    # the table-S3 twin does not see a changed friction: the row carries the twins with the
+    # changed medium's rod law and with the run's medium's DEM rod law
+    from sandfish import media
+    from sandfish.dem.fit import save_medium
+    from sandfish.experiments.dem_swim_report import CHECKS, measure_checks
+
+    check = next(c for c in CHECKS if c.rod_law is not None)
+    assert check.grain_friction is not None
+    for folder, eta in ((tmp_path / "checks" / check.name, 0.41),
+                        (tmp_path / "runs" / check.base, 0.49)):
+        folder.mkdir(parents=True)
+        (folder / "result.json").write_text(json.dumps({
+            "eta": eta, "rft_eta": 0.62, "grains": 1000, "footprint_m": [0.4, 0.2],
+            "fill_height_m": 0.13, "depth": 0.0585, "dem_dt": 7e-5, "mujoco_dt": 4.7e-5,
+            "exchange_interval": 2.8e-4, "wall_time_s": 10.0, "momentum_residual": 1e-14,
+            "packing_near_body": 0.51}))
+    (row,) = measure_checks(tmp_path / "checks", tmp_path / "runs", root=tmp_path)
+    assert "rod_law_eta" not in row  # no rod-law files under this root
+    plastic = media.MEDIA["plastic-6mm"]
+    rougher = body_scaled(plastic, 1.5)
+    (tmp_path / "docs" / "dem").mkdir(parents=True)
+    save_medium(tmp_path / check.rod_law, rougher)
+    save_medium(tmp_path / "docs" / "dem" / "user-plastic-lp-medium.json", plastic)
+    (row,) = measure_checks(tmp_path / "checks", tmp_path / "runs", root=tmp_path)
+    sc = check.point().scenario().replace(depth=0.0585)
+    assert row["base_rod_law_eta"] == pytest.approx(simulate(sc).eta, rel=1e-12)
+    assert row["rod_law_eta"] == pytest.approx(simulate(sc.replace(medium=rougher)).eta,
+                                               rel=1e-12)
+    # stronger sides, the head kept: the twin swims faster (the sides' factor, section 5)
+    assert row["rod_law_eta_change"] > 0.0
+    assert row["eta_change"] == pytest.approx(0.41 / 0.49 - 1.0)

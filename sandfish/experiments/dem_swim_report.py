@@ -154,6 +154,9 @@ class Check:
     against: str | None = None
     #: the grains' mu_pp from the body's insertion on (None: table S1's)
     grain_friction: float | None = None
+    #: the rod law of the check's medium where it is not the run's (a medium JSON, relative to
+    #: the repository): the RFT twin of a changed medium, beside the run's medium's DEM rod law
+    rod_law: Path | None = None
 
     def point(self) -> Point:
         """The base point."""
@@ -222,7 +225,8 @@ CHECKS: tuple[Check, ...] = (
     # 0.137 of F_perp(90 deg), table S3's 6 mm law: 0.172; examples/dem_rod_friction.py)
     Check("robot-n7-1hz-mu-pp-0.16", "robot-n7-1hz",
           "grains' friction mu_pp doubled from the insertion on (0.16; table S1: 0.08), in the "
-          "same bed", grain_friction=0.16),
+          "same bed", grain_friction=0.16,
+          rod_law=Path("docs") / "dem" / "user-plastic-lp-mu-pp-0.16-medium.json"),
     # not a halving: the DEM step changed by one part in a million, how far two runs of the same
     # bed drift apart from a round-off-sized difference over the run (the floor under which a
     # check's change is not resolved; examples/dem_swim_convergence.py does the same in tiny)
@@ -278,11 +282,14 @@ def open_run(point: Point | Check, out: Path, progress: bool = False):
 
 
 def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
-                   runs_dir: Path | str = SWIM_RUNS) -> list[dict]:
+                   runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".") -> list[dict]:
     """Each finished check in ``checks_dir`` beside its base run in ``runs_dir``, or the check
     it is ``against`` in ``checks_dir`` (folders named after them; a run whose ``result.json``
     says it is not complete is left out): both etas (DEM and the RFT twin at the check's
-    depth), the relative change, and the beds. ``base`` of a row names the run compared with."""
+    depth), the relative change, and the beds. ``base`` of a row names the run compared with.
+    A check of another medium with its ``rod_law`` (under ``root``) also has ``rod_law_eta``
+    and ``base_rod_law_eta``: the twins with that law and with the run's medium's DEM rod
+    law."""
     rows = []
     by_name = {c.name: c for c in CHECKS}
     for check in CHECKS:
@@ -324,8 +331,26 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
                      "base_eta": base["eta"], "base_rft_eta": base["rft_eta"],
                      "base_grains": base["grains"],
                      "eta_change": run["eta"] / base["eta"] - 1.0,
-                     "rft_eta_change": run["rft_eta"] / base["rft_eta"] - 1.0})
+                     "rft_eta_change": run["rft_eta"] / base["rft_eta"] - 1.0,
+                     **_rod_law_twins(check, run, root)})
     return rows
+
+
+def _rod_law_twins(check: Check, run: dict, root) -> dict:
+    """The RFT twins of a check of another medium (``check.rod_law``) and of its run's medium
+    (the DEM rod law of :data:`_DEM_ROD_MEDIA`), at the check's depth; {} without both."""
+    sc = check.point().scenario()
+    base_law = _DEM_ROD_MEDIA.get(sc.medium_name)
+    if check.rod_law is None or base_law is None:
+        return {}
+    laws = [Path(root) / check.rod_law, Path(root) / base_law]
+    if not all(path.is_file() for path in laws):
+        return {}
+    sc = sc.replace(depth=run["depth"])
+    eta, base_eta = (_swim_eta(sc, medium_from_dict(json.loads(path.read_text())))
+                     for path in laws)
+    return {"rod_law": check.rod_law.as_posix(), "rod_law_eta": eta,
+            "base_rod_law_eta": base_eta, "rod_law_eta_change": eta / base_eta - 1.0}
 
 
 def over_beds(checks: list[dict], runs: list[dict]) -> dict | None:
@@ -503,7 +528,7 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
                 held["body_scale_error"] = eta / entry["eta"] - 1.0
             entry["held_out"].append(held)
     done = {e["name"] for e in entries}
-    checks = measure_checks(checks_dir, runs_dir)
+    checks = measure_checks(checks_dir, runs_dir, root)
     checked = {row["name"] for row in checks}
     return {"runs": entries, "eta_slope": eta_slopes(entries),
             "not_run": [p.name for p in POINTS if p.name not in done],
@@ -663,6 +688,14 @@ def markdown(report: dict | None) -> list[str]:
                        f"{_f(c['net_force_jitter'], 2)} | {_f(c['eta'])} | {_f(c['base_eta'])} | "
                        f"{100 * c['eta_change']:+.1f} % | {_f(c['rft_eta'])} "
                        f"({100 * c['rft_eta_change']:+.1f} %) |")
+    media = [c for c in checks if "rod_law_eta" in c]
+    if media:
+        out += [""] + [
+            f"{c['name']} changes the medium, which its RFT twin (table S3) does not see; with "
+            f"the DEM rod law of the changed medium (`{c['rod_law']}`) the twin swims at "
+            f"{c['rod_law_eta']:.3f} against {c['base_rod_law_eta']:.3f} with the run's "
+            f"medium's ({100 * c['rod_law_eta_change']:+.1f} %; the DEM swimmer: "
+            f"{100 * c['eta_change']:+.1f} %)." for c in media]
     beds = report.get("over_beds")
     if beds:
         sd = beds["beds_eta_sd"]
