@@ -220,13 +220,15 @@ CHECKS: tuple[Check, ...] = (
     Check("sandfish-tapered-lp-4hz-seed-1", "sandfish-tapered-lp-4hz",
           "another bed: poured from seed 1 (0 in the table), at 10-step exchanges and the "
           "MuJoCo step 1e-4 s", mujoco_dt=1e-4, exchange_steps=10, seed=1, against=_EX10_1E4),
-    # the medium, not the numerics: the robot in its bed with the grains' friction doubled
+    # the medium, not the numerics: the robot (N = 7 below its servos' limit, N = 15 on the
+    # plateau) in its bed with the grains' friction doubled
     # from the insertion on (the sides' axial drag on figure S4's rod rises from 0.108 to
     # 0.137 of F_perp(90 deg), table S3's 6 mm law: 0.172; examples/dem_rod_friction.py)
-    Check("robot-n7-1hz-mu-pp-0.16", "robot-n7-1hz",
-          "grains' friction mu_pp doubled from the insertion on (0.16; table S1: 0.08), in the "
-          "same bed", grain_friction=0.16,
-          rod_law=Path("docs") / "dem" / "user-plastic-lp-mu-pp-0.16-medium.json"),
+    *(Check(f"{base}-mu-pp-0.16", base,
+            "grains' friction mu_pp doubled from the insertion on (0.16; table S1: 0.08), in "
+            "the same bed", grain_friction=0.16,
+            rod_law=Path("docs") / "dem" / "user-plastic-lp-mu-pp-0.16-medium.json")
+      for base in ("robot-n7-1hz", "robot-n15")),
     # not a halving: the DEM step changed by one part in a million, how far two runs of the same
     # bed drift apart from a round-off-sized difference over the run (the floor under which a
     # check's change is not resolved; examples/dem_swim_convergence.py does the same in tiny)
