@@ -27,11 +27,12 @@ from pathlib import Path
 from sandfish import rft
 from sandfish.dem.collide import collide
 from sandfish.dem.contact import CONTACT_VERSION
-from sandfish.dem.fit import fit_table, load_medium, save_medium
+from sandfish.dem.fit import fit_table, save_medium
 from sandfish.dem.presets import PRESETS
 from sandfish.dem.rod_drag import MODES, DragConfig, drag_once, mode_config, prepare_bed, rod_drag
 from sandfish.experiments.figures import ROBOT_A_OVER_LAMBDA, ROBOT_RFT_BODY
 from sandfish.io import write_json_atomic
+from sandfish.media import Medium
 
 __all__ = ["reproduce_dem", "SPEEDS_M_S"]
 
@@ -65,9 +66,10 @@ def _speed_check(work: Path, mode: str, progress: bool) -> list[dict]:
     return rows
 
 
-def _drag_and_fit(cfg: DragConfig, table: Path, name: str, out: Path, progress: bool) -> dict:
+def _drag_and_fit(cfg: DragConfig, table: Path, name: str, out: Path, progress: bool
+                  ) -> tuple[dict, Medium]:
     """Drag (or resume) the rod of ``cfg`` into ``table``, refit eq. 20 as medium ``name``, copy
-    the table and the medium into ``out``; the summary's entry for them."""
+    the table and the medium into ``out``; the summary's entry for them, and the medium."""
     t0 = time.perf_counter()
     _, meta = rod_drag(cfg, table, progress=progress)
     outcome = fit_table(table, name=name)
@@ -84,7 +86,7 @@ def _drag_and_fit(cfg: DragConfig, table: Path, name: str, out: Path, progress: 
         "eta_rft": rft.wave_efficiency(A_OVER_LAMBDA, outcome.medium, head_drag=1.0),
         "eta_rft_table_s3": rft.wave_efficiency(A_OVER_LAMBDA, ref, head_drag=1.0),
         "medium_file": medium_path.name, "table_file": table.name,
-    }
+    }, outcome.medium
 
 
 def reproduce_dem(work: str | Path = "out/dem", out: str | Path = "docs/dem", *,
@@ -100,15 +102,13 @@ def reproduce_dem(work: str | Path = "out/dem", out: str | Path = "docs/dem", *,
         summary["collisions"][preset] = res.as_dict()
     for packing in ("lp", "cp"):
         cfg = dataclasses.replace(MODES[mode], packing=packing)
-        entry = _drag_and_fit(cfg, work / f"{mode}-{packing}.csv", f"dem-glass-3mm-{packing}",
-                              out, progress)
-        summary["packings"][packing] = entry
+        summary["packings"][packing], _ = _drag_and_fit(
+            cfg, work / f"{mode}-{packing}.csv", f"dem-glass-3mm-{packing}", out, progress)
     # the robot's medium (figure S4's rod in 6 mm plastic); its eta is figure 5b's continuous
     # robot body (A/lambda 0.2, 28 x 3 x 3.7 cm) under the refitted law, head drag as fitted
     cfg = mode_config(mode, "plastic-6mm")
-    entry = _drag_and_fit(cfg, work / f"{mode}-plastic-lp.csv", "dem-plastic-6mm-lp", out,
-                          progress)
-    medium = load_medium(out / entry["medium_file"])
+    entry, medium = _drag_and_fit(cfg, work / f"{mode}-plastic-lp.csv", "dem-plastic-6mm-lp",
+                                  out, progress)
     entry["eta_rft_robot"] = rft.wave_efficiency(ROBOT_A_OVER_LAMBDA, medium, head_drag=1.0,
                                                  **ROBOT_RFT_BODY)
     entry["eta_rft_robot_table_s3"] = rft.wave_efficiency(
