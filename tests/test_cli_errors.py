@@ -142,7 +142,7 @@ def test_bad_invocation_is_one_line_exit_2_before_any_work(template, named, file
 # options whose every negative value is out of range: (subcommand, option)
 _POSITIVE_OPTIONS = [("swim", o) for o in ("--a-over-lambda", "--frequency", "--xi", "--cycles",
                                            "--transient-cycles", "--depth", "--dt", "--v-eps",
-                                           "--head-stress-factor")] + \
+                                           "--head-drag", "--head-stress-factor")] + \
                     [("rft eta", o) for o in ("--a-over-lambda", "--head-drag",
                                               "--thrust-scale")]
 _FORMS = (repr, "{:e}".format, "{:E}".format, "{:g}".format, "{:.3f}".format, "{:+.2e}".format)

@@ -12,7 +12,10 @@ import pytest
 
 from sandfish.dem.swim_law import (
     body_scaled,
+    face_corrected,
+    face_factor_medium,
     fit_body_scale,
+    fit_face_factor,
     fit_swim_law,
     states_of_records,
 )
@@ -132,6 +135,39 @@ def test_the_sides_factor_that_swims_at_a_given_eta_is_found():
         fit_body_scale(robot, 0.999)
     with pytest.raises(ValueError, match="eta"):
         fit_body_scale(robot, float("nan"))
+
+
+def test_the_faces_factor_replaces_the_models_head_drag_on_every_leading_face():
+    # the tapered sandfish's model carries head drag 0.3 (the paper's taper estimate); the
+    # correction puts every leading face at the factor itself, and its medium file swum with
+    # head drag 1 is the same law
+    sc = SCENARIO.replace(cycles=1.0, transient_cycles=0.5)
+    assert sc.head_drag == 0.3
+    corrected = face_corrected(sc, 0.4)
+    assert corrected.head_drag == 0.4
+    np.testing.assert_allclose(corrected.medium.side_forces(0.7),
+                               0.5 * np.array(sc.medium.side_forces(0.7)))
+    np.testing.assert_allclose(corrected.medium.cap_forces(0.7), sc.medium.cap_forces(0.7))
+    as_file = sc.replace(medium=face_factor_medium(sc.medium, 0.4), head_drag=1.0)
+    assert simulate(as_file).eta == pytest.approx(simulate(corrected).eta, rel=1e-9)
+    # and it is not the model's head drag times the factor: that head drags 0.3 x less
+    assert simulate(sc.replace(medium=corrected.medium, head_drag=0.12)).eta > (
+        simulate(corrected).eta + 0.05)
+    for bad in (0.0, 10.5, float("nan"), True):
+        with pytest.raises(ValueError, match="face_factor"):
+            face_factor_medium(sc.medium, bad)
+
+
+def test_the_faces_factor_that_swims_at_a_given_eta_is_found():
+    robot = Scenario("robot", cycles=1.0, transient_cycles=0.5)
+    target = simulate(face_corrected(robot, 0.7)).eta
+    assert fit_face_factor(robot, target) == pytest.approx(0.7, abs=2e-3)
+    with pytest.raises(ValueError, match="outside"):
+        fit_face_factor(robot, 0.999)
+    with pytest.raises(ValueError, match="eta"):
+        fit_face_factor(robot, float("nan"))
+    with pytest.raises(ValueError, match="lo"):
+        fit_face_factor(robot, target, lo=-1.0)
 
 
 def test_the_per_segment_comparison_sees_a_weaker_back_half():

@@ -9,12 +9,14 @@ import pytest
 from test_dem_swim_law import records_of_states
 
 from sandfish.dem.fit import load_medium
-from sandfish.dem.swim_law import body_scaled
+from sandfish.dem.swim_law import body_scaled, face_corrected
 from sandfish.experiments import dem_swim_report as report_module
 from sandfish.experiments.dem_swim_report import (
+    FACE_FACTOR_MEDIUM,
     POINTS,
     SIDES_FACTOR_MEDIUM,
     SWIM_LAW_MEDIUM,
+    across_heads,
     eta_slopes,
     markdown,
     measure,
@@ -94,6 +96,38 @@ def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
     # and the sides' factor's medium, which swims at the run's DEM eta
     scaled = load_medium(tmp_path / "a" / SIDES_FACTOR_MEDIUM)
     assert simulate(sc2.replace(medium=scaled)).eta == pytest.approx(0.5, abs=2e-3)
+    # the faces' factor: held out as the sides' is, and its medium swum with head drag 1
+    faces = runs["sandfish-tapered-lp-4hz"]["face_factor"]
+    assert 0.0 < faces < 3.0 and held["face_factor"] == faces
+    assert held["face_factor_eta"] == pytest.approx(
+        simulate(face_corrected(sc2, faces)).eta, rel=1e-12)
+    assert held["face_factor_error"] == pytest.approx(held["face_factor_eta"] / 0.5 - 1.0)
+    assert other_medium["face_factor_eta"] is not None
+    corrected = load_medium(tmp_path / "a" / FACE_FACTOR_MEDIUM)
+    assert simulate(sc2.replace(medium=corrected, head_drag=1.0)).eta == pytest.approx(
+        0.5, abs=2e-3)
+    assert "faces factor of that run" in text
+    assert across_heads(report["runs"]) == []  # one head only
+
+
+def test_across_heads_takes_the_sandfishs_other_head_in_the_same_medium():
+    def entry(name, shape, medium, held_out):
+        return {"name": name, "body": "sandfish", "shape": shape, "medium": medium,
+                "held_out": [{"fitted_on": other, "body_scale_error": b,
+                              "face_factor_error": f} for other, b, f in held_out]}
+
+    entries = [entry("t", "tapered", "lp", [("u", 0.4, 0.03), ("t2", 0.01, 0.02),
+                                            ("c", 0.05, None)]),
+               entry("t2", "tapered", "lp", [("t", -0.01, -0.02)]),
+               entry("u", "uniform", "lp", [("t", -0.7, -0.02)]),
+               entry("c", "uniform", "cp", [("t", 0.1, 0.1)]),
+               {"name": "r", "body": "robot", "shape": None, "medium": "lp", "held_out": []}]
+    rows = {row["correction"]: row for row in across_heads(entries)}
+    assert rows["body_scale"]["pairs"] == [["t", "u"], ["u", "t"]]
+    assert rows["body_scale"]["errors"] == [0.4, -0.7]
+    assert rows["face_factor"]["errors"] == [0.03, -0.02]
+    one_head = [entry("t", "tapered", "lp", [("t2", 0.01, 0.02)]), entries[1]]
+    assert across_heads(one_head) == []
 
 
 def _entry(name, body, shape, n_segments, frequency, v_over_lambda, rft_eta):

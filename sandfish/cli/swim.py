@@ -24,6 +24,7 @@ _OPTIONS = (
     ("--dt", "dt", float),
     ("--v-eps", "v_eps", float),
     ("--dive-angle-deg", "dive_angle_deg", float),
+    ("--head-drag", "head_drag", float),
     ("--head-stress-factor", "head_stress_factor", float),
     ("--samples-per-cycle", "samples_per_cycle", int),
     ("--law", "law", str),

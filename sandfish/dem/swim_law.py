@@ -46,7 +46,8 @@ from sandfish.scenario import Scenario
 
 __all__ = ["RecordStates", "states_of_records", "RftAtRecords", "rft_at_records", "SwimLaw",
            "fit_swim_law", "PAPER_BODY_SCALE", "body_scaled", "fit_body_scale",
-           "COMPARISON_PSI", "side_law_ratios"]
+           "COMPARISON_PSI", "side_law_ratios", "face_corrected", "face_factor_medium",
+           "fit_face_factor"]
 
 _RECORD_KEYS = ("time", "depth", "velocity", "force", "axis")
 _POSE_KEYS = ("time", "head_yaw", "joint_angles", "snout")
@@ -337,25 +338,78 @@ def fit_body_scale(scenario: Scenario, eta: float, *, lo: float = 0.02, hi: floa
     head drags less) up to ``hi`` (measured to 3 on the sandfish at 4 Hz; at 10 its servos
     stall against the stronger body and eta falls to 0.015). ``tol``: on the factor. Raises
     ValueError if ``eta`` lies outside what the factors in [lo, hi] give."""
+    if not lo > 0.0:
+        raise ValueError(f"need 0 < lo < hi <= 10, got lo={lo!r}, hi={hi!r}")
+    return _factor_at_eta(lambda f: scenario.replace(medium=body_scaled(scenario.medium, f)),
+                          eta, lo, hi, tol, "side")
+
+
+def _factor_at_eta(scenario_at, eta: float, lo: float, hi: float, tol: float,
+                   what: str) -> float:
+    """Bisection in [lo, hi] (within 0 and 10) for the factor f at which the MuJoCo-RFT swims
+    ``scenario_at(f)`` with wave efficiency ``eta``, eta monotonic in f either way."""
     from sandfish.swim import simulate
 
     if not (math.isfinite(eta) and 0.0 < eta < 1.0):
         raise ValueError(f"eta must be a wave efficiency in (0, 1), got {eta!r}")
-    if not (0.0 < lo < hi <= 10.0):
-        raise ValueError(f"need 0 < lo < hi <= 10, got lo={lo!r}, hi={hi!r}")
+    if not (0.0 <= lo < hi <= 10.0):
+        raise ValueError(f"need 0 <= lo < hi <= 10, got lo={lo!r}, hi={hi!r}")
 
     def eta_at(factor: float) -> float:
-        return float(simulate(scenario.replace(medium=body_scaled(scenario.medium,
-                                                                  factor))).eta)
+        return float(simulate(scenario_at(factor)).eta)
 
     e_lo, e_hi = eta_at(lo), eta_at(hi)
-    if not (e_lo <= eta <= e_hi):
-        raise ValueError(f"eta = {eta:.4g} lies outside [{e_lo:.4g}, {e_hi:.4g}], what side "
-                         f"factors in [{lo:g}, {hi:g}] give for this scenario")
+    rising = e_hi >= e_lo
+    if not (min(e_lo, e_hi) <= eta <= max(e_lo, e_hi)):
+        raise ValueError(f"eta = {eta:.4g} lies outside [{min(e_lo, e_hi):.4g}, "
+                         f"{max(e_lo, e_hi):.4g}], what {what} factors in [{lo:g}, {hi:g}] "
+                         "give for this scenario")
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
-        if eta_at(mid) < eta:
+        if (eta_at(mid) < eta) == rising:
             lo = mid
         else:
             hi = mid
     return 0.5 * (lo + hi)
+
+
+def face_corrected(scenario: Scenario, face_factor: float,
+                   side_factor: float = PAPER_BODY_SCALE) -> Scenario:
+    """``scenario`` with its medium's sides' law times ``side_factor`` (:func:`body_scaled`)
+    and every leading face at ``face_factor`` times the medium's end-cap law per unit of its
+    area, in place of the model's head drag: the flat head's face and, on the tapered sandfish,
+    the tip and every shoulder that widens towards the tail alike (the model's 0.3 there is the
+    paper's estimate of the taper's head-drag reduction, section 4.1, not used). A correction
+    of the RFT whose one number (``face_factor``, in [0, 10]) does not depend on the head's
+    shape; MuJoCo-RFT cost: ``sandfish swim --medium-file <face-factor medium> --head-drag 1``
+    (:func:`face_factor_medium`). The body's mass and servos see the forces' scale, so eta
+    depends on ``face_factor / side_factor`` nearly alone (measured on the tapered sandfish in
+    LP at 4 Hz: (0.30, 0.232) and (0.494, 0.380) swim at 0.506 and 0.510)."""
+    return scenario.replace(medium=body_scaled(scenario.medium, side_factor),
+                            head_drag=face_factor)
+
+
+def face_factor_medium(medium: Medium, face_factor: float,
+                       side_factor: float = PAPER_BODY_SCALE) -> Medium:
+    """The medium of :func:`face_corrected` as one file's worth: its sides' law times
+    ``side_factor`` and its end-cap law times ``face_factor``, for a body swum with head drag 1
+    (``sandfish swim --medium-file ... --head-drag 1``)."""
+    if not (isinstance(face_factor, (int, float)) and not isinstance(face_factor, bool)
+            and 0.0 < face_factor <= 10.0):
+        raise ValueError(f"face_factor must be a number in (0, 10], got {face_factor!r}")
+    cap = medium.cap
+    scaled = body_scaled(medium, side_factor)
+    return scaled.with_fits(cap=ForceFit(cap.c_s * face_factor, cap.c_f * face_factor,
+                                         cap.c_l * face_factor, cap.gamma),
+                            name=f"{medium.name}-body-x{side_factor:g}-faces-x{face_factor:g}")
+
+
+def fit_face_factor(scenario: Scenario, eta: float, *, side_factor: float = PAPER_BODY_SCALE,
+                    lo: float = 0.0, hi: float = 3.0, tol: float = 1e-3) -> float:
+    """The leading faces' factor (:func:`face_corrected`, the sides at ``side_factor``) in
+    [``lo``, ``hi``] at which the MuJoCo-RFT swims ``scenario`` with wave efficiency ``eta``
+    (a DEM swim's): bisection on :func:`sandfish.swim.simulate`, eta falling as the faces drag
+    more. ``tol``: on the factor. Raises ValueError if ``eta`` lies outside what the factors in
+    [lo, hi] give."""
+    return _factor_at_eta(lambda f: face_corrected(scenario, f, side_factor), eta, lo, hi,
+                          tol, "face")

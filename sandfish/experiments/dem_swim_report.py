@@ -23,9 +23,14 @@ same depth (:func:`sandfish.swim.simulate`), which split the RFT's overshoot int
 4. ``body_scale``: the one factor on table S3's sides' law (head kept) that swims the scenario
    at the DEM's eta (:func:`sandfish.dem.swim_law.fit_body_scale`), saved as the run's
    ``sides-factor-medium.json`` (``sandfish swim --medium-file``: the correction at RFT cost);
-5. ``held_out``: the corrections fitted to other runs applied to this one, judged on points
+5. ``face_factor``: with the sides' law halved (the paper's factor), the one factor on the
+   end-cap law of every leading face, the tapered head's shoulders as the flat head's face, that
+   swims the scenario at the DEM's eta (:func:`sandfish.dem.swim_law.fit_face_factor`), saved as
+   ``face-factor-medium.json`` (``sandfish swim --medium-file ... --head-drag 1``): a correction
+   whose number does not depend on the head's shape;
+6. ``held_out``: the corrections fitted to other runs applied to this one, judged on points
    they were not fitted to: the refitted law from runs in the same medium, the sides' factor
-   from those and from the same body in another medium.
+   and the faces' factor from those and from the same body in another medium.
 
 and, per segment, the DEM force against the RFT's in the same state (magnitude ratio, the
 angles of both from -v: :class:`sandfish.dem.swim_law.SwimLaw`). The :data:`CHECKS` are runs
@@ -51,7 +56,15 @@ from pathlib import Path
 import numpy as np
 
 from sandfish.dem.fit import save_medium
-from sandfish.dem.swim_law import body_scaled, fit_body_scale, fit_swim_law, side_law_ratios
+from sandfish.dem.swim_law import (
+    body_scaled,
+    face_corrected,
+    face_factor_medium,
+    fit_body_scale,
+    fit_face_factor,
+    fit_swim_law,
+    side_law_ratios,
+)
 from sandfish.dem.swim_summary import collect
 from sandfish.io import atomic_path, write_json_atomic
 from sandfish.media import medium_from_dict
@@ -59,9 +72,9 @@ from sandfish.scenario import Scenario
 from sandfish.targets import Target, target
 
 __all__ = ["POINTS", "CHECKS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_CHECKS", "SWIM_SUMMARY",
-           "SWIM_LAW_MEDIUM", "SIDES_FACTOR_MEDIUM", "Point", "Check", "paper_target",
-           "run_point", "open_run", "measure", "measure_checks", "eta_slopes", "markdown",
-           "load_report", "main"]
+           "SWIM_LAW_MEDIUM", "SIDES_FACTOR_MEDIUM", "FACE_FACTOR_MEDIUM", "Point", "Check",
+           "paper_target", "run_point", "open_run", "measure", "measure_checks", "eta_slopes",
+           "markdown", "load_report", "across_heads", "main"]
 
 #: Relative to the repository root.
 SWIM_RUNS = Path("docs") / "dem" / "swim-runs"
@@ -74,6 +87,9 @@ SWIM_LAW_MEDIUM = "swim-law-medium.json"
 #: Each run folder's table-S3 medium with its sides' law times the factor fitted to the run's
 #: DEM eta (:func:`sandfish.dem.fit.save_medium` JSON as well).
 SIDES_FACTOR_MEDIUM = "sides-factor-medium.json"
+#: Each run folder's table-S3 medium with its sides halved and its end-cap law times the faces'
+#: factor fitted to the run's DEM eta, for a body swum with head drag 1.
+FACE_FACTOR_MEDIUM = "face-factor-medium.json"
 _DEM_ROD_MEDIA = {"glass-3mm-lp": Path("docs") / "dem" / "user-lp-medium.json",
                   "glass-3mm-cp": Path("docs") / "dem" / "user-cp-medium.json",
                   "plastic-6mm": Path("docs") / "dem" / "user-plastic-lp-medium.json"}
@@ -446,6 +462,15 @@ def _body_scale(scenario: Scenario, eta) -> float | None:
         return None
 
 
+def _face_factor(scenario: Scenario, eta) -> float | None:
+    """The leading faces' factor (sides halved) that swims ``scenario`` at the DEM's ``eta``,
+    None where none in [0, 3] does (:func:`sandfish.dem.swim_law.fit_face_factor`)."""
+    try:
+        return fit_face_factor(scenario, float(eta))
+    except ValueError:
+        return None
+
+
 def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
             checks_dir: Path | str = SWIM_CHECKS) -> dict:
     """The report of the finished runs in ``runs_dir`` and checks in ``checks_dir`` (module
@@ -473,6 +498,12 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
             save_medium(folder / SIDES_FACTOR_MEDIUM, body_scaled(sc.medium, scale),
                         fitted_to=f"the DEM swim {point.name}: table S3's sides x {scale:.4f} "
                                   "(sandfish.dem.swim_law.fit_body_scale)")
+        faces = _face_factor(sc, result["eta"])
+        if faces is not None and faces > 0.0:
+            save_medium(folder / FACE_FACTOR_MEDIUM, face_factor_medium(sc.medium, faces),
+                        fitted_to=f"the DEM swim {point.name}: table S3's sides x 0.5, every "
+                                  f"leading face's end-cap law x {faces:.4f}, for head drag 1 "
+                                  "(sandfish.dem.swim_law.fit_face_factor)")
         entries.append({
             "name": point.name, "body": sc.body, "shape": sc.shape, "medium": sc.medium_name,
             "n_segments": sc.n_segments, "a_over_lambda": sc.a_over_lambda,
@@ -481,7 +512,7 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
             "rft_dem_rod_eta": dem_rod_eta, "swim_law_over_dem_rod": over_dem_rod,
             "rft_swim_law_eta": _swim_eta(sc, law.medium),
             "rft_body_half_eta": _swim_eta(sc, body_scaled(sc.medium)),
-            "body_scale": scale,
+            "body_scale": scale, "face_factor": faces,
             "swim_law": law.as_dict(), "grains": result["grains"],
             "footprint_m": result["footprint_m"], "fill_height_m": result["fill_height_m"],
             "packing_near_body": result["packing_near_body"],
@@ -502,6 +533,7 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
             "held_out": [],
         })
     scales = {e["name"]: e["body_scale"] for e in entries}
+    faces = {e["name"]: e["face_factor"] for e in entries}
     for entry, (point, result, _, _) in zip(entries, runs, strict=True):
         sc = point.scenario().replace(depth=result["depth"])
         for other_point, _, _, _ in runs:
@@ -511,15 +543,17 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
             same_medium = (law.medium.grains == sc.medium.grains
                            and law.medium.volume_fraction == sc.medium.volume_fraction)
             # the refitted law is a medium: it transfers within its medium only; the sides'
-            # factor is relative to the medium's table-S3 law: it also transfers to the same
-            # body and head in another medium, or with another number of segments
-            # (the robot's head is the same box face at every N)
+            # and the faces' factors are relative to the medium's table-S3 law: they also
+            # transfer to the same body and head in another medium, or with another number of
+            # segments (the robot's head is the same box face at every N)
             same_body = other_point.body == point.body and other_point.shape == point.shape
             if not (same_medium or same_body):
                 continue
             held = {"fitted_on": other_point.name, "swim_law_eta": None,
                     "swim_law_error": None, "body_scale": scales[other_point.name],
-                    "body_scale_eta": None, "body_scale_error": None}
+                    "body_scale_eta": None, "body_scale_error": None,
+                    "face_factor": faces[other_point.name], "face_factor_eta": None,
+                    "face_factor_error": None}
             if same_medium:
                 eta = _swim_eta(sc, law.medium)
                 held["swim_law_eta"] = eta
@@ -528,6 +562,11 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
                 eta = _swim_eta(sc, body_scaled(sc.medium, scales[other_point.name]))
                 held["body_scale_eta"] = eta
                 held["body_scale_error"] = eta / entry["eta"] - 1.0
+            if faces[other_point.name] is not None:
+                corrected = face_corrected(sc, faces[other_point.name])
+                eta = _swim_eta(corrected, corrected.medium)
+                held["face_factor_eta"] = eta
+                held["face_factor_error"] = eta / entry["eta"] - 1.0
             entry["held_out"].append(held)
     done = {e["name"] for e in entries}
     checks = measure_checks(checks_dir, runs_dir, root)
@@ -539,6 +578,35 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
             "checks_not_run": [c.name for c in CHECKS if c.name not in checked
                                and not _is_table_run(runs_dir, c)],
             "wall_time_s": time.perf_counter() - t0}
+
+
+def across_heads(entries: list[dict]) -> list[dict]:
+    """The held-out corrections of :func:`measure` between the sandfish's two heads (tapered
+    and uniform) in one medium: per correction (``body_scale``, ``face_factor``), the errors
+    against the DEM eta of every such pair, as ``{"correction", "pairs", "errors"}``."""
+    shape = {e["name"]: (e["body"], e["shape"], e["medium"]) for e in entries}
+    rows = []
+    for key in ("body_scale", "face_factor"):
+        pairs, errors = [], []
+        for e in entries:
+            for h in e["held_out"]:
+                body, other_shape, medium = shape[h["fitted_on"]]
+                if (body == e["body"] == "sandfish" and medium == e["medium"]
+                        and other_shape != e["shape"] and h.get(f"{key}_error") is not None):
+                    pairs.append([e["name"], h["fitted_on"]])
+                    errors.append(h[f"{key}_error"])
+        if pairs:
+            rows.append({"correction": key, "pairs": pairs, "errors": errors})
+    return rows
+
+
+def _across_heads(entries: list[dict]) -> list[str]:
+    names = {"body_scale": "the sides' factor", "face_factor": "the faces' factor"}
+    return ["", "Across the heads (fitted on the tapered sandfish, applied to the uniform one "
+            "in the same medium, and the other way): " + "; ".join(
+                f"{names[row['correction']]} {100 * min(row['errors']):+.1f} to "
+                f"{100 * max(row['errors']):+.1f} % over {len(row['errors'])} pairs"
+                for row in across_heads(entries)) + "."] if across_heads(entries) else []
 
 
 def eta_slopes(entries: list[dict]) -> list[dict]:
@@ -609,8 +677,9 @@ def markdown(report: dict | None) -> list[str]:
            "was recorded).", "",
            "| run | grains | MuJoCo step (s) | DEM steps per exchange | ring (N) | wall (s) "
            "| DEM eta | paper | RFT, table S3 | RFT, sides x 0.5 | RFT, DEM rod law "
-           "| RFT, own swim law | sides factor fitted to DEM eta |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "| RFT, own swim law | sides factor fitted to DEM eta "
+           "| faces factor fitted to DEM eta (sides x 0.5) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for e in report["runs"]:
         paper_eta = paper_target(e["body"], e["shape"], e["medium"], e["n_segments"])
         paper = "-" if paper_eta is None else paper_eta.quote()
@@ -619,22 +688,32 @@ def markdown(report: dict | None) -> list[str]:
                    f"{e['wall_time_s']:.0f} | "
                    f"{_f(e['eta'])} | {paper} | {_f(e['rft_eta'])} | "
                    f"{_f(e['rft_body_half_eta'])} | {_f(e['rft_dem_rod_eta'])} | "
-                   f"{_f(e['rft_swim_law_eta'])} | {_f(e['body_scale'])} |")
+                   f"{_f(e['rft_swim_law_eta'])} | {_f(e['body_scale'])} | "
+                   f"{_f(e.get('face_factor'))} |")
     held = [(e, h) for e in report["runs"] for h in e["held_out"]]
     if held:
         out += ["", "Held out: each correction fitted on one run, applied to another (RFT eta, "
                 "its error against that run's DEM eta): the refitted law to the runs in its "
-                "medium; the sides' factor (relative to the medium's table S3 law) to those and "
-                "to the same body in another medium.", "",
-                "| run | fitted on | own swim law of that run | sides factor of that run |",
-                "|---|---|---|---|"]
+                "medium; the sides' factor (relative to the medium's table S3 law) and the "
+                "faces' factor (the sides halved, every leading face's end-cap law times it, "
+                "the tapered head's shoulders as the flat head's face: "
+                "`sandfish.dem.swim_law.face_corrected`) to those and to the same body in "
+                "another medium.", "",
+                "| run | fitted on | own swim law of that run | sides factor of that run "
+                "| faces factor of that run |",
+                "|---|---|---|---|---|"]
         for e, h in held:
             by_scale = ("-" if h["body_scale_eta"] is None else
                         f"{h['body_scale_eta']:.3f} ({100 * h['body_scale_error']:+.0f} %, "
                         f"factor {h['body_scale']:.3f})")
             by_law = ("- (another medium)" if h["swim_law_eta"] is None else
                       f"{h['swim_law_eta']:.3f} ({100 * h['swim_law_error']:+.0f} %)")
-            out.append(f"| {e['name']} | {h['fitted_on']} | {by_law} | {by_scale} |")
+            by_faces = ("-" if h.get("face_factor_eta") is None else
+                        f"{h['face_factor_eta']:.3f} ({100 * h['face_factor_error']:+.0f} %, "
+                        f"factor {h['face_factor']:.3f})")
+            out.append(f"| {e['name']} | {h['fitted_on']} | {by_law} | {by_scale} | "
+                       f"{by_faces} |")
+        out += _across_heads(report["runs"])
     out.append("")
     for s in report["eta_slope"]:
         body = (f"sandfish, {s['shape']}" if s["body"] == "sandfish"
