@@ -98,7 +98,7 @@ def rate_drag(cfg: RateConfig, out: str | os.PathLike, *, progress: bool = True,
     setup = {**drag_setup(cfg.base), "depth_m": " ".join(f"{d:g}" for d in cfg.depths),
              "speed_m_s": " ".join(f"{v:g}" for v in cfg.speeds),
              "angles_deg": " ".join(f"{a:g}" for a in cfg.angles_deg)}
-    done = {row_key(r): r for r in resumed_rows(out, setup, resume)}
+    done = {row_key(r): r for r in resumed_rows(out, setup, resume)[0]}
     bed = checkpointed_bed(cfg.base, bed_path, resume, progress)
     meta = table_meta(setup, bed)
     points = cfg.points()

@@ -303,19 +303,21 @@ def drag_setup(cfg: DragConfig) -> dict[str, str]:
             "contact": CONTACT_VERSION}
 
 
-def resumed_rows(out: Path, setup: dict[str, str], resume: bool) -> list[DragResult]:
-    """The rows of the table at ``out`` to resume from (none without ``resume`` or a file).
+def resumed_rows(out: Path, setup: dict[str, str],
+                 resume: bool) -> tuple[list[DragResult], dict]:
+    """The rows of the table at ``out`` to resume from and its header (none and {} without
+    ``resume`` or a file).
 
     Raises ValueError: the table fails its checksum, or was written with another setup.
     """
     if not (resume and out.exists()):
-        return []
+        return [], {}
     rows, old = read_csv(out, verify=True)
     for key, value in setup.items():
         if old.get(key) != value:
             raise ValueError(f"{out} was written with {key} = {old.get(key)!r}, this run "
                              f"has {value!r}: pass another out (or resume=False)")
-    return rows
+    return rows, old
 
 
 def checkpointed_bed(cfg: DragConfig, bed_path: Path, resume: bool, progress: bool) -> Bed:
@@ -349,11 +351,11 @@ def rod_drag(cfg: DragConfig, out: str | os.PathLike, *, progress: bool = True,
     t0 = time.perf_counter()
     bed_path = out.with_name(out.name + ".bed.npz")
     setup = drag_setup(cfg)
-    done = {r.psi_deg: r for r in resumed_rows(out, setup, resume)}
+    rows, old_meta = resumed_rows(out, setup, resume)
+    done = {r.psi_deg: r for r in rows}
     todo = [a for a in cfg.angles_deg if a not in done]
     if done and not todo:
-        _, meta = read_csv(out, verify=True)
-        return [done[a] for a in cfg.angles_deg], meta
+        return [done[a] for a in cfg.angles_deg], old_meta
     bed = checkpointed_bed(cfg, bed_path, resume, progress)
     meta = table_meta(setup, bed)
     results = [done[a] for a in cfg.angles_deg if a in done]
