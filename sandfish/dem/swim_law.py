@@ -28,6 +28,12 @@ force law the swimming body met in the DEM instead of the lone rod's. If the RFT
 held, that medium would swim other gaits and bodies in the same bed as the DEM does
 (:mod:`sandfish.experiments.dem_swim_report` checks it on runs it was not fitted to).
 
+Two corrections of table S3's law, at the same cost, are fitted to a run's DEM eta instead of
+its forces: one factor on the sides' law, the head's kept (:func:`fit_body_scale`, the form of
+the paper's own, section 5), and, the sides halved, one factor on the end-cap law of every
+leading face in place of the model's head drag (:func:`fit_face_factor`,
+:func:`face_corrected`), the one that carries over between the sandfish's two heads.
+
 Frames and units: MuJoCo's world frame of the coupled run (body mid-plane at z = 0, the free
 surface at z = depth), SI; angles in rad.
 """
