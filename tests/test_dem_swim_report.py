@@ -336,3 +336,24 @@ def test_a_check_of_another_medium_has_the_twins_of_both_rod_laws(tmp_path):
     # stronger sides, the head kept: the twin swims faster (the sides' factor, section 5)
     assert row["rod_law_eta_change"] > 0.0
     assert row["eta_change"] == pytest.approx(0.41 / 0.49 - 1.0)
+
+
+def test_a_paper_mode_check_swims_in_the_papers_container(tmp_path, monkeypatch):
+    from sandfish.dem import coupled
+    from sandfish.experiments.dem_swim_report import CHECKS, open_run
+
+    opened = []
+
+    class Opened:  # what open_run asks of the coupling, without pouring a bed
+        def __init__(self, scenario, mode, **options):
+            opened.append((scenario, mode, coupled.plan_bed(scenario, mode)))
+
+    monkeypatch.setattr(coupled, "DemSwim", Opened)
+    check = next(c for c in CHECKS if c.mode == "paper")
+    open_run(check, tmp_path / check.name)
+    open_run(check.point(), tmp_path / "table")
+    (scenario, mode, plan), (table_scenario, table_mode, table_plan) = opened
+    assert (mode, table_mode) == ("paper", "user") and scenario == table_scenario
+    # Ref: section 3 (the sandfish's container, 25 x 24 x 17 cm), as sandfish.dem.coupled has it
+    assert plan.footprint == (0.25, 0.24) and plan.fill_height == 0.17
+    assert table_plan.grains < plan.grains

@@ -152,7 +152,8 @@ class Check:
     changed (``what`` says which): the DEM step or the MuJoCo step (s), the DEM steps per
     exchange (None: the run's default), the bed's clearances times ``bed_margin``, the body's
     ``depth`` (m; None: the model's burial depth), the bed's ``seed`` (another pour of the
-    same bed), or the grains' friction (``grain_friction``, the medium itself). Its eta against
+    same bed), the grains' friction (``grain_friction``, the medium itself), or the bed's
+    ``mode`` (the paper's container). Its eta against
     the base run's tells whether the numbers of the table are converged, free of the walls, how
     they depend on depth, and how far another bed moves them."""
 
@@ -173,6 +174,9 @@ class Check:
     #: the rod law of the check's medium where it is not the run's (a medium JSON, relative to
     #: the repository): the RFT twin of a changed medium, beside the run's medium's DEM rod law
     rod_law: Path | None = None
+    #: the bed's mode (sandfish.dem.coupled.plan_bed): "user" as the table, or "paper" (the
+    #: paper's container)
+    mode: str = "user"
 
     def point(self) -> Point:
         """The base point."""
@@ -229,6 +233,11 @@ CHECKS: tuple[Check, ...] = (
           "every bed clearance x 1.5 (ahead, behind, sides, floor), at 10-step exchanges and "
           "the MuJoCo step 1e-4 s", mujoco_dt=1e-4, exchange_steps=10, bed_margin=1.5,
           against=_EX10_1E4),
+    # the paper's container (section 3, table S1: sandfish.dem.coupled's paper mode) instead of
+    # the user bed, at the defaults
+    Check("sandfish-tapered-lp-4hz-paper", "sandfish-tapered-lp-4hz",
+          "the paper's container, 25 x 24 x 17 cm (`paper` mode), at the defaults",
+          mode="paper"),
     Check("sandfish-tapered-lp-4hz-depth-5cm", "sandfish-tapered-lp-4hz",
           "body 5 cm below the surface (7.6 cm in the table), at 10-step exchanges and the "
           "MuJoCo step 1e-4 s", mujoco_dt=1e-4, exchange_steps=10, depth=0.05,
@@ -290,10 +299,11 @@ def open_run(point: Point | Check, out: Path, progress: bool = False):
     if isinstance(point, Check):
         interval = None
         if point.exchange_steps is not None:
-            dem_dt = point.dem_dt or get_preset(plan_bed(point.scenario(), "user").preset).dt
+            preset = plan_bed(point.scenario(), point.mode).preset
+            dem_dt = point.dem_dt or get_preset(preset).dt
             interval = point.exchange_steps * dem_dt
         numerics = CouplingNumerics(point.dem_dt, point.mujoco_dt, interval)
-        return DemSwim(point.scenario(), "user", depth=point.depth, margin=point.bed_margin,
+        return DemSwim(point.scenario(), point.mode, depth=point.depth, margin=point.bed_margin,
                        numerics=numerics, out=out, progress=progress,
                        grain_friction=point.grain_friction)
     return DemSwim(point.scenario(), "user", out=out, progress=progress)
@@ -329,7 +339,7 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
         if not (run.get("complete", True) and base.get("complete", True)):
             continue
         against = None if base_path == table_run else by_name[check.against]
-        base_bed = (0, 1.0, None) if against is None else _bed_of(against)
+        base_bed = (0, 1.0, None, "user") if against is None else _bed_of(against)
         if run["grains"] != base["grains"] and _bed_of(check) == base_bed:
             # meant for the same bed, but run in another pour of it (such as a bed planned
             # before its box was rounded to the micrometre, sandfish.dem.coupled.BED_DECIMALS)
@@ -399,9 +409,9 @@ def over_beds(checks: list[dict], runs: list[dict]) -> dict | None:
 
 
 def _bed_of(check: Check) -> tuple:
-    """What a check's bed is poured from: its seed, bed margin and depth (the table's runs:
-    0, 1, None)."""
-    return check.seed, check.bed_margin, check.depth
+    """What a check's bed is poured from: its seed, bed margin, depth and mode (the table's
+    runs: 0, 1, None, "user")."""
+    return check.seed, check.bed_margin, check.depth, check.mode
 
 
 def _ran_as(result: dict, check: Check) -> bool:
@@ -414,7 +424,7 @@ def _ran_as(result: dict, check: Check) -> bool:
     mujoco_dt = check.mujoco_dt or COUPLING_MUJOCO_DT
     substeps = math.ceil(steps * result["dem_dt"] / mujoco_dt - 1e-9)
     return (check.dem_dt is None and check.depth is None and check.bed_margin == 1.0
-            and check.seed == 0 and check.grain_friction is None
+            and check.seed == 0 and check.grain_friction is None and check.mode == "user"
             and round(result["exchange_interval"] / result["dem_dt"]) == steps
             and math.isclose(result["mujoco_dt"], result["exchange_interval"] / substeps,
                              rel_tol=1e-9))
