@@ -192,7 +192,7 @@ class Check:
 # earlier 1e-4 s (the RFT scenes' step; the first table ran at both). The tapered sandfish in
 # LP at 4 Hz, the table's cheapest sandfish run, with its exchange halved (2 DEM steps) and
 # quartered (1), at 2 steps with its DEM step perturbed (the floor of one bed there), and in a
-# bed poured from seed 2, 3 and 4 at the defaults and at 2 steps; at
+# bed poured from seeds 2 to 6 at the defaults and at 2 steps; at
 # 10-step exchanges with the MuJoCo step halved (2.5e-5 s); and, at 10-step exchanges and the
 # MuJoCo step 1e-4 s (measured before either default changed; what they change is compared
 # with that run): 5-step exchanges, every clearance of its bed 1.5 times as wide (side walls
@@ -217,7 +217,7 @@ CHECKS: tuple[Check, ...] = (
     # other pours at the defaults, and the exchange halved in each: the halving over several
     # beds (paired, each against its own bed's run), and the spread between beds at the table's
     # coupling
-    *(check for seed in (2, 3, 4) for check in (
+    *(check for seed in (2, 3, 4, 5, 6) for check in (
         Check(f"sandfish-tapered-lp-4hz-seed-{seed}", "sandfish-tapered-lp-4hz",
               f"another bed: poured from seed {seed} (0 in the table)", seed=seed),
         Check(f"sandfish-tapered-lp-4hz-seed-{seed}-exchange-half", "sandfish-tapered-lp-4hz",
