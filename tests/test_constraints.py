@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 
+import llvmlite.binding
 import mujoco
 import numpy as np
 import pytest
@@ -163,16 +164,26 @@ def _history_hash(res) -> str:
 # runs since the joint motors and the rate-dependent drag (sandfish.models.spec.ServoSpec,
 # sandfish.media.RateLaw) changed the physics, recomputed with the constraint code unchanged:
 # any change to the unconstrained step's arithmetic shows here. The bits belong to the
-# dependencies they were computed with: these with mujoco 4.2.0, numpy 2.4.6 (numba 0.68.1),
-# resolved by pip on 2026-12-22. With mujoco 4.1.0 (2026-12-16 to 12-20) the same runs gave eta
-# 0.6895432722855082, 0.6229102497081966 and 0.6229102484708448: 6e-16, 1.1e-10 and 1.1e-10 of
-# these. Under other versions the test holds eta to BEFORE_OTHER_VERSIONS, 100 times that.
+# dependencies they were computed with, mujoco 4.2.0 and numpy 2.4.6 (numba 0.68.1), resolved by
+# pip on 2026-12-22, and to the processor: each entry holds one (eta, hash) per machine measured,
+# the first on this project's machine of 2026-12-22 (its processor not recorded), the second on
+# its AMD EPYC of 2026-12-24 (LLVM host CPU znver5, BEFORE_CPUS), where the same versions gave
+# the robot's eta 1e-9 higher (native and Python) and every hash another. A processor named in
+# BEFORE_CPUS must give its bits exactly; on another, the first machine's bits pass, and any
+# other result (a processor not measured, or the arithmetic changed) is held to eta within
+# BEFORE_OTHER_VERSIONS, as under other versions. With mujoco 4.1.0 (2026-12-16 to 12-20) the
+# same runs gave eta 0.6895432722855082, 0.6229102497081966 and 0.6229102484708448: 6e-16,
+# 1.1e-10 and 1.1e-10 of the first machine's.
 BEFORE_VERSIONS = ("4.2.0", "2.4.6")
 BEFORE = {
-    ("native", "sandfish"): (0.6895432722855086, "908484328b6d0eff"),
-    ("native", "robot"): (0.6229102496397678, "b14b565d04505554"),
-    ("python", "robot"): (0.6229102484024261, "55debe426eb5f0fe"),
+    ("native", "sandfish"): ((0.6895432722855086, "908484328b6d0eff"),
+                             (0.6895432722855082, "ca4af2ce7e4f0ea2")),
+    ("native", "robot"): ((0.6229102496397678, "b14b565d04505554"),
+                          (0.6229102497081959, "8a22a5b481792eea")),
+    ("python", "robot"): ((0.6229102484024261, "55debe426eb5f0fe"),
+                          (0.6229102497082417, "526915b9c64206a3")),
 }
+BEFORE_CPUS = {"znver5": 1}
 BEFORE_OTHER_VERSIONS = 1e-8
 
 
@@ -184,10 +195,17 @@ def test_without_an_active_row_the_step_is_unchanged_bit_for_bit(stepper, body):
         res = swim.simulate("robot", cycles=1, transient_cycles=0.5, stepper=stepper)
     else:
         res = swim.simulate(cycles=1, stepper=stepper)
-    eta, history = BEFORE[stepper, body]
+    measured = BEFORE[stepper, body]
+    got = (res.eta, _history_hash(res))
     if (mujoco.__version__, np.__version__) == BEFORE_VERSIONS:
-        assert (res.eta, _history_hash(res)) == (eta, history)
-    else:
+        cpu = llvmlite.binding.get_host_cpu_name()
+        if cpu in BEFORE_CPUS:
+            assert got == measured[BEFORE_CPUS[cpu]]
+            return
+        if got == measured[0]:
+            return
+    # other versions, or a processor not measured: eta near every machine's
+    for eta, _ in measured:
         assert res.eta == pytest.approx(eta, rel=BEFORE_OTHER_VERSIONS)
 
 
