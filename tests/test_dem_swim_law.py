@@ -156,6 +156,9 @@ def test_the_faces_factor_replaces_the_models_head_drag_on_every_leading_face():
     for bad in (0.0, 10.5, float("nan"), True):
         with pytest.raises(ValueError, match="face_factor"):
             face_factor_medium(sc.medium, bad)
+    for bad in (-0.1, 10.5, float("nan"), True, "0.4"):
+        with pytest.raises(ValueError, match="face_factor"):
+            face_corrected(sc, bad)
 
 
 def test_the_faces_factor_that_swims_at_a_given_eta_is_found():

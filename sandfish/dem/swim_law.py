@@ -390,9 +390,12 @@ def face_corrected(scenario: Scenario, face_factor: float,
     shape; MuJoCo-RFT cost: ``sandfish swim --medium-file <face-factor medium> --head-drag 1``
     (:func:`face_factor_medium`). The body's mass and servos see the forces' scale, so eta
     depends on ``face_factor / side_factor`` nearly alone (measured on the tapered sandfish in
-    LP at 4 Hz: (0.30, 0.232) and (0.494, 0.380) swim at 0.506 and 0.510)."""
+    LP at 4 Hz: (0.30, 0.232), (0.494, 0.380) and (1, 0.77) swim at 0.507, 0.510 and 0.511)."""
+    if not (isinstance(face_factor, (int, float)) and not isinstance(face_factor, bool)
+            and 0.0 <= face_factor <= 10.0):
+        raise ValueError(f"face_factor must be a number in [0, 10], got {face_factor!r}")
     return scenario.replace(medium=body_scaled(scenario.medium, side_factor),
-                            head_drag=face_factor)
+                            head_drag=float(face_factor))
 
 
 def face_factor_medium(medium: Medium, face_factor: float,
