@@ -357,3 +357,16 @@ def test_a_paper_mode_check_swims_in_the_papers_container(tmp_path, monkeypatch)
     # Ref: section 3 (the sandfish's container, 25 x 24 x 17 cm), as sandfish.dem.coupled has it
     assert plan.footprint == (0.25, 0.24) and plan.fill_height == 0.17
     assert table_plan.grains < plan.grains
+
+
+def test_the_summary_holds_the_table_and_the_runs_in_the_papers_container(tmp_path):
+    from sandfish.experiments.dem_swim_report import CHECKS, summary_runs
+
+    paper = next(c for c in CHECKS if c.mode == "paper")
+    user = next(c for c in CHECKS if c.mode == "user")
+    for folder in (tmp_path / "runs" / "b", tmp_path / "runs" / "a",
+                   tmp_path / "checks" / paper.name, tmp_path / "checks" / user.name):
+        folder.mkdir(parents=True)
+        (folder / "result.json").write_text("{}")
+    assert summary_runs(tmp_path / "runs", tmp_path / "checks") == [
+        tmp_path / "runs" / "a", tmp_path / "runs" / "b", tmp_path / "checks" / paper.name]

@@ -3,8 +3,8 @@
 Each run folder is one ``sandfish dem swim --out DIR`` (its ``result.json``); the summary is a
 list of records with ``body``, ``shape``, ``medium``, ``n_segments``, ``a_over_lambda``,
 ``frequency``, ``mode``, ``eta``, ``rft_eta``, ``grains``, ``wall_time_s`` (and the run's
-``depth``, ``samples``, ``momentum_residual``), sorted by body, shape, medium, N and
-frequency. Only complete runs are taken (``complete`` true in their result)::
+``depth``, ``samples``, ``momentum_residual``), sorted by body, shape, medium, N, frequency
+and mode. Only complete runs are taken (``complete`` true in their result)::
 
     python -m sandfish.dem.swim_summary RUN_DIR [RUN_DIR ...] --out docs/dem/swim-summary.json
 """
@@ -53,7 +53,7 @@ def collect(run_dirs: Sequence[str | os.PathLike]) -> list[dict]:
     """The records of ``run_dirs``, sorted (module docstring)."""
     records = [record(d) for d in run_dirs]
     return sorted(records, key=lambda r: (r["body"], str(r["shape"]), r["medium"],
-                                          r["n_segments"], r["frequency"]))
+                                          r["n_segments"], r["frequency"], r["mode"]))
 
 
 def main(argv=None) -> int:

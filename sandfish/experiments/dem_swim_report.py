@@ -74,7 +74,7 @@ from sandfish.targets import Target, target
 __all__ = ["POINTS", "CHECKS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_CHECKS", "SWIM_SUMMARY",
            "SWIM_LAW_MEDIUM", "SIDES_FACTOR_MEDIUM", "FACE_FACTOR_MEDIUM", "Point", "Check",
            "paper_target", "run_point", "open_run", "measure", "measure_checks", "eta_slopes",
-           "markdown", "load_report", "across_heads", "main"]
+           "markdown", "load_report", "across_heads", "summary_runs", "main"]
 
 #: Relative to the repository root.
 SWIM_RUNS = Path("docs") / "dem" / "swim-runs"
@@ -806,6 +806,17 @@ def markdown(report: dict | None) -> list[str]:
     return out + [""]
 
 
+def summary_runs(runs_dir: Path | str = SWIM_RUNS,
+                 checks_dir: Path | str = SWIM_CHECKS) -> list[Path]:
+    """The run folders of ``docs/dem/swim-summary.json``: the table's (``runs_dir``) and the
+    checks that ran a point in another mode than the table's ``user`` (the paper's container,
+    in ``checks_dir``)."""
+    table = sorted(p.parent for p in Path(runs_dir).glob("*/result.json"))
+    other_modes = [Path(checks_dir) / c.name for c in CHECKS if c.mode != "user"
+                   and (Path(checks_dir) / c.name / "result.json").is_file()]
+    return table + other_modes
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m sandfish.experiments.dem_swim_report",
                                      description=__doc__.splitlines()[0])
@@ -833,8 +844,7 @@ def main(argv=None) -> int:
                 for name in ("result.json", "segments.npz"):
                     with atomic_path(dest / name) as tmp:
                         shutil.copyfile(folder / name, tmp)
-    runs = sorted(p.parent for p in SWIM_RUNS.glob("*/result.json"))
-    write_json_atomic(SWIM_SUMMARY, collect(runs))
+    write_json_atomic(SWIM_SUMMARY, collect(summary_runs()))
     report = measure(SWIM_RUNS)
     write_json_atomic(SWIM_REPORT, report)
     print(f"{len(report['runs'])} runs -> {SWIM_SUMMARY}, {SWIM_REPORT}")
