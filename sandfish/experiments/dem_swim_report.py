@@ -135,6 +135,8 @@ POINTS: tuple[Point, ...] = (
     Point("sandfish-uniform-lp-4hz", "sandfish", "glass-3mm-lp", 0.22, 4.0, "uniform", 50),
     Point("sandfish-tapered-cp-2hz", "sandfish", "glass-3mm-cp", 0.22, 2.0, "tapered", 50),
     Point("sandfish-tapered-cp-4hz", "sandfish", "glass-3mm-cp", 0.22, 4.0, "tapered", 50),
+    Point("sandfish-uniform-cp-2hz", "sandfish", "glass-3mm-cp", 0.22, 2.0, "uniform", 50),
+    Point("sandfish-uniform-cp-4hz", "sandfish", "glass-3mm-cp", 0.22, 4.0, "uniform", 50),
     Point("robot-n7", "robot", "plastic-6mm", 0.2, 0.5, None, 7),
     Point("robot-n7-1hz", "robot", "plastic-6mm", 0.2, 1.0, None, 7),
     Point("robot-n7-2hz", "robot", "plastic-6mm", 0.2,
