@@ -614,11 +614,14 @@ def across_heads(entries: list[dict]) -> list[dict]:
 
 def _across_heads(entries: list[dict]) -> list[str]:
     names = {"body_scale": "the sides' factor", "face_factor": "the faces' factor"}
+    rows = across_heads(entries)
+    if not rows:
+        return []
     return ["", "Across the heads (fitted on the tapered sandfish, applied to the uniform one "
             "in the same medium, and the other way): " + "; ".join(
                 f"{names[row['correction']]} {100 * min(row['errors']):+.1f} to "
                 f"{100 * max(row['errors']):+.1f} % over {len(row['errors'])} pairs"
-                for row in across_heads(entries)) + "."] if across_heads(entries) else []
+                for row in rows) + "."]
 
 
 def eta_slopes(entries: list[dict]) -> list[dict]:
