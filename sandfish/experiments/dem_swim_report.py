@@ -545,7 +545,7 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
             "held_out": [],
         })
     scales = {e["name"]: e["body_scale"] for e in entries}
-    faces = {e["name"]: e["face_factor"] for e in entries}
+    face_factors = {e["name"]: e["face_factor"] for e in entries}
     for entry, (point, result, _, _) in zip(entries, runs, strict=True):
         sc = point.scenario().replace(depth=result["depth"])
         for other_point, _, _, _ in runs:
@@ -564,7 +564,7 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
             held = {"fitted_on": other_point.name, "swim_law_eta": None,
                     "swim_law_error": None, "body_scale": scales[other_point.name],
                     "body_scale_eta": None, "body_scale_error": None,
-                    "face_factor": faces[other_point.name], "face_factor_eta": None,
+                    "face_factor": face_factors[other_point.name], "face_factor_eta": None,
                     "face_factor_error": None}
             if same_medium:
                 eta = _swim_eta(sc, law.medium)
@@ -574,8 +574,8 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
                 eta = _swim_eta(sc, body_scaled(sc.medium, scales[other_point.name]))
                 held["body_scale_eta"] = eta
                 held["body_scale_error"] = eta / entry["eta"] - 1.0
-            if faces[other_point.name] is not None:
-                corrected = face_corrected(sc, faces[other_point.name])
+            if face_factors[other_point.name] is not None:
+                corrected = face_corrected(sc, face_factors[other_point.name])
                 eta = _swim_eta(corrected, corrected.medium)
                 held["face_factor_eta"] = eta
                 held["face_factor_error"] = eta / entry["eta"] - 1.0
