@@ -30,7 +30,13 @@ from sandfish.dem.coupled import (
     swim_reach,
 )
 from sandfish.dem.engine import Box, DemSystem
-from sandfish.dem.intruders import SHAPE_BOX, SHAPE_CYLINDER, bodies_overlap_mask
+from sandfish.dem.intruders import (
+    SHAPE_BOX,
+    SHAPE_CYLINDER,
+    SHAPE_WEDGE,
+    bodies_overlap_mask,
+    closest_on_intruder,
+)
 from sandfish.scenario import Scenario
 
 # Half a cycle at 1 Hz from the gait's t = 0 shape, 16 samples per cycle (62.5 ms apart).
@@ -50,7 +56,8 @@ def _pile() -> DemSystem:
     return system
 
 
-def _two_boxes_and_knuckle(system: DemSystem, velocity=(0.1, -0.05, 0.0), spin=3.0):
+def _two_boxes_and_knuckle(system: DemSystem, velocity=(0.1, -0.05, 0.0), spin=3.0,
+                           first=SHAPE_BOX, taper=0.0):
     c, s = math.cos(0.4), math.sin(0.4)
     rot_b = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
     rot_k = np.array([[0, 1.0, 0], [0, 0, 1.0], [1.0, 0, 0]])
@@ -60,16 +67,18 @@ def _two_boxes_and_knuckle(system: DemSystem, velocity=(0.1, -0.05, 0.0), spin=3
                       half_extents=[[0.005, 0.002, 0.004], [0.005, 0.002, 0.004],
                                     [0.004, 0.002, 0.002]],
                       velocity=[velocity] * 3, omega=[[0, 0, spin]] * 3,
-                      shape=[SHAPE_BOX, SHAPE_BOX, SHAPE_CYLINDER])
+                      shape=[first, SHAPE_BOX, SHAPE_CYLINDER], taper=[taper, 0.0, 0.0])
 
 
-def test_kernel_momentum_balance_and_reaction():
+@pytest.mark.parametrize("first, taper", [(SHAPE_BOX, 0.0), (SHAPE_WEDGE, 0.3)])
+def test_kernel_momentum_balance_and_reaction(first, taper):
     # Newton's third law at the kernel: the force the boxes get is minus what the grains get,
     # (a) at one state, against the grain forces computed without the boxes, and (b) summed
-    # over 200 steps of moving, turning boxes, against the kernel's own reaction sum.
+    # over 200 steps of moving, turning boxes, against the kernel's own reaction sum; with a
+    # box or a wedge (the smooth taper's segment) first.
     system = _pile()
     system.step(400)
-    _two_boxes_and_knuckle(system)
+    _two_boxes_and_knuckle(system, first=first, taper=taper)
     # grains deeper than half their radius inside a box are removed, the others touch
     system.remove_particles(bodies_overlap_mask(system.pos, 0.5 * system.rad, system.bodies))
     bare = copy.deepcopy(system)
@@ -94,8 +103,8 @@ def test_kernel_momentum_balance_and_reaction():
 def test_every_grain_touching_a_long_body_gets_its_contact():
     # The contact search tries each grain against the boxes of its cell of an x-y grid over
     # the body: every grain touching some box (found by testing all boxes, bodies_overlap_mask)
-    # must feel the body, and no other grain, on a curved chain of 40 thin boxes and cylinders
-    # spanning 24 grid cells along x.
+    # must feel the body, and no other grain, on a curved chain of 40 thin boxes, wedges and
+    # cylinders spanning 24 grid cells along x.
     rng = np.random.default_rng(11)
     m = 40
     x = np.linspace(0.02, 0.26, m)
@@ -105,8 +114,11 @@ def test_every_grain_touching_a_long_body_gets_its_contact():
     rot[:, 0, 0], rot[:, 0, 1] = np.cos(yaw), -np.sin(yaw)
     rot[:, 1, 0], rot[:, 1, 1] = np.sin(yaw), np.cos(yaw)
     rot[:, 2, 2] = 1.0
-    shape = np.where(np.arange(m) % 5 == 4, SHAPE_CYLINDER, SHAPE_BOX)
-    half = np.where(shape[:, None] == SHAPE_BOX, [0.003, 0.008, 0.004], [0.003, 0.004, 0.004])
+    shape = np.where(np.arange(m) % 5 == 4, SHAPE_CYLINDER,
+                     np.where(np.arange(m) % 5 == 2, SHAPE_WEDGE, SHAPE_BOX))
+    half = np.where(shape[:, None] == SHAPE_CYLINDER, [0.003, 0.004, 0.004],
+                    [0.003, 0.008, 0.004])
+    taper = np.where(shape == SHAPE_WEDGE, np.where(np.arange(m) % 2 == 0, 1.5, -2.0), 0.0)
     pos = np.column_stack([rng.uniform(0.005, 0.275, 4000), rng.uniform(0.015, 0.085, 4000),
                            rng.uniform(0.004, 0.016, 4000)])
     rad = rng.uniform(1.4e-3, 1.6e-3, len(pos))
@@ -115,7 +127,7 @@ def test_every_grain_touching_a_long_body_gets_its_contact():
     bare = copy.deepcopy(system)
     system.set_bodies(center=np.column_stack([x, y, np.full(m, 0.01)]), rotation=rot,
                       half_extents=half, velocity=np.zeros((m, 3)), omega=np.zeros((m, 3)),
-                      shape=shape)
+                      shape=shape, taper=taper)
     system.step(0)
     bare.step(0)
     felt = np.any(system.frc != bare.frc, axis=1)
@@ -369,6 +381,86 @@ def test_knuckle_geometry():
         np.testing.assert_allclose(centers[7 + i], back, atol=1e-9)
         np.testing.assert_allclose(centers[7 + i], front, atol=1e-9)
         np.testing.assert_allclose(rot[7 + i][:, 0], [0, 0, 1], atol=1e-12)
+
+
+@pytest.mark.parametrize("half", [[1.2e-3, 0.96e-3, 8e-3, -0.4], [1.2e-3, 0.48e-3, 8e-3, -0.4],
+                                  [1.2e-3, 5e-3, 8e-3, 0.4], [4e-3, 3e-3, 2e-3, 0.0]])
+def test_the_wedges_closest_point_is_on_its_surface_and_nearest(half):
+    # the tapered sandfish's second segment, its tip (a knife edge at the snout), a tail
+    # segment turned the other way, and a wedge without taper (a box): the closest point lies on
+    # the surface, no sampled surface point is nearer, and "inside" is the solid's
+    rng = np.random.default_rng(5)
+    half = np.asarray(half)
+    hx, hy, hz, s = half
+    u = rng.uniform(-1.0, 1.0, (6, 4000, 2))
+    x = u[..., 0] * hx
+    w = hy + s * x
+    faces = [np.stack([x[0], w[0], u[0, :, 1] * hz], 1),
+             np.stack([x[1], -w[1], u[1, :, 1] * hz], 1),
+             np.stack([x[2], u[2, :, 1] * w[2], np.full(4000, hz)], 1),
+             np.stack([x[3], u[3, :, 1] * w[3], np.full(4000, -hz)], 1)]
+    for k, end in ((4, hx), (5, -hx)):
+        faces.append(np.stack([np.full(4000, end), u[k, :, 0] * (hy + s * end),
+                               u[k, :, 1] * hz], 1))
+    surface = np.concatenate(faces)
+    for p in rng.uniform(-1.0, 1.0, (300, 3)) * [3 * hx, 2 * (hy + abs(s) * hx), 1.3 * hz]:
+        qx, qy, qz, inside, _ = closest_on_intruder(SHAPE_WEDGE, half, *p)
+        q = np.array([qx, qy, qz])
+        edge = [abs(qx) - hx, abs(qy) - (hy + s * qx), abs(qz) - hz]
+        assert max(edge) <= 1e-15 and max(edge) >= -1e-15  # on the surface
+        assert np.linalg.norm(p - q) <= np.min(np.linalg.norm(surface - p, axis=1)) + 1e-15
+        solid = abs(p[0]) < hx and abs(p[1]) < hy + s * p[0] and abs(p[2]) < hz
+        assert inside == solid
+        if s == 0.0:  # a wedge without taper is the box
+            # (the point; a face off a corner is a convention, which the bodies do not use)
+            bx, by, bz, b_inside, _ = closest_on_intruder(SHAPE_BOX, half[:3], *p)
+            np.testing.assert_allclose([bx, by, bz], q, rtol=0, atol=1e-17)
+            assert b_inside == inside
+
+
+def test_a_smooth_taper_is_the_tapered_sandfishs_widths_at_its_segments_ends():
+    from sandfish.dem.coupled import Coupling, segment_geoms, taper_wedges
+    from sandfish.models.sandfish import tapered_width
+    from sandfish.swim import bare_body
+
+    tapered = Scenario("sandfish", shape="tapered")
+    model = bare_body(tapered)
+    geoms = segment_geoms(model)
+    ends = taper_wedges(tapered, model, geoms)  # local -x (tail-ward), +x (snout-ward)
+    edges = np.linspace(0.0, 1.0, 51)
+    np.testing.assert_allclose(ends[:, 1], 0.5 * tapered_width(edges[:-1]), atol=1e-15)
+    np.testing.assert_allclose(ends[:, 0], 0.5 * tapered_width(edges[1:]), atol=1e-15)
+    # the boxes are the taper's mean width over each segment: the wedges' mean where the
+    # taper is linear over the segment, all but the two astride its knots (1/6 and 3/5)
+    mean = ends.mean(axis=1)
+    size = model.geom_size[geoms, 1]
+    off = np.flatnonzero(np.abs(mean - size) > 1e-12)
+    assert list(off) == [8] and abs(mean[8] - size[8]) < 0.11e-3
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    c = Coupling(model, data, _pile(), geoms, np.zeros(3), 10, 7, wedges=ends)
+    assert np.all(c.shape[:50] == SHAPE_WEDGE) and np.all(c.shape[50:] == SHAPE_CYLINDER)
+    np.testing.assert_allclose(c.half[:50, 1] + c.taper[:50] * c.half[:50, 0], ends[:, 1],
+                               rtol=0, atol=1e-15)
+    centers, rotations, vel, omg = c.segment_state()  # (the pile is smaller than the body)
+    c.system.set_bodies(centers, rotations, c.half, vel, omg, c.shape, c.taper)
+    assert c.system.bodies.half_extents.shape == (99, 4)
+    for other in (Scenario("sandfish", shape="uniform"), ROBOT):
+        with pytest.raises(ValueError, match="tapered sandfish only"):
+            taper_wedges(other, bare_body(other), segment_geoms(bare_body(other)))
+    with pytest.raises(ValueError, match="wedges must be"):
+        Coupling(model, data, _pile(), geoms, np.zeros(3), 10, 7, wedges=ends[:, :1])
+
+
+@pytest.mark.parametrize("shape, taper", [(SHAPE_BOX, 0.1), (SHAPE_CYLINDER, -0.1),
+                                          (SHAPE_WEDGE, 0.5), (SHAPE_WEDGE, float("nan")),
+                                          (3, 0.0)])
+def test_set_bodies_refuses_a_taper_off_a_wedge_or_beyond_its_tip(shape, taper):
+    system = _pile()
+    # a wedge 2 x 4 mm in half length and width: |taper| <= 0.4 keeps both ends >= 0
+    with pytest.raises(ValueError, match="taper|shape"):
+        system.set_bodies([[0.01, 0.01, 0.01]], [np.eye(3)], [[0.005, 0.002, 0.002]],
+                          [[0, 0, 0]], [[0, 0, 0]], shape=[shape], taper=[taper])
 
 
 @pytest.mark.parametrize("scenario, capped", [

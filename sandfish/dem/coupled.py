@@ -74,7 +74,7 @@ from sandfish.dem.bed import (
     save_bed,
 )
 from sandfish.dem.engine import DemSystem
-from sandfish.dem.intruders import SHAPE_BOX, SHAPE_CYLINDER, closest_on_intruder
+from sandfish.dem.intruders import SHAPE_BOX, SHAPE_CYLINDER, SHAPE_WEDGE, closest_on_intruder
 from sandfish.dem.presets import get_preset
 from sandfish.io import atomic_path, write_json_atomic
 from sandfish.measurement import SwimResult, measure
@@ -278,6 +278,33 @@ def joint_distances_to_ends(model, geoms, joints) -> tuple[np.ndarray, np.ndarra
     return (nose - anchors) @ axis, (anchors - end) @ axis
 
 
+def taper_wedges(scenario: Scenario, model, geoms) -> np.ndarray:
+    """(M, 2) half widths (m) of the tapered sandfish's segments at their local -x and +x
+    ends, from the taper of section 4.1 (:func:`sandfish.models.sandfish.tapered_width`): the
+    smooth taper that the segments' boxes, each the taper's mean width over it, approximate by
+    steps (:class:`Coupling`'s ``wedges``). ``model``, ``geoms``: the scenario's body and its
+    segment geoms, head first. Raises ValueError for a body other than the tapered sandfish,
+    or a segment whose x axis is not along the straight body."""
+    if (scenario.body, scenario.shape) != ("sandfish", "tapered"):
+        raise ValueError("smooth_taper applies to the tapered sandfish only, got body "
+                         f"{scenario.body!r} of shape {scenario.shape!r}")
+    from sandfish.models.sandfish import tapered_width
+
+    lengths = np.asarray(scenario.spec.segment_lengths, dtype=float)
+    edges = np.concatenate([[0.0], np.cumsum(lengths)]) / lengths.sum()
+    widths = tapered_width(edges, float(np.max(scenario.spec.segment_widths)))
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)  # qpos0: the straight body
+    snout_ward = data.geom_xpos[geoms[0]] - data.geom_xpos[geoms[-1]]
+    snout_ward /= np.linalg.norm(snout_ward)
+    along = np.einsum("kj,j->k", data.geom_xmat[geoms].reshape(-1, 3, 3)[:, :, 0], snout_ward)
+    if not np.all(np.abs(np.abs(along) - 1.0) < 1e-9):
+        raise ValueError("the segments' x axes must lie along the straight body")
+    front, back = 0.5 * widths[:-1], 0.5 * widths[1:]  # towards the snout, towards the tail
+    return np.where((along > 0.0)[:, None], np.stack([back, front], 1),
+                    np.stack([front, back], 1))
+
+
 class Coupling:
     """One MuJoCo model and one :class:`DemSystem`, exchanged every interval (module docstring).
 
@@ -289,13 +316,17 @@ class Coupling:
       dem_steps, mujoco_substeps: per exchange.
       knuckles: close the joints' gaps with cylinders (module docstring); needs the hinges
         ``joint_i`` between segments i and i + 1.
+      wedges: None (each segment the DEM body of its box), or (M, 2) the half widths (m) of
+        each segment at its two ends, local -x then +x: the segment is then a
+        :data:`~sandfish.dem.intruders.SHAPE_WEDGE` of those end widths in the DEM (its mass
+        and inertia stay the box's in MuJoCo; :func:`taper_wedges`).
 
     The DEM's bodies are the M segment boxes, then the M - 1 knuckles; ``owner[k]`` is the
     index of the segment that carries DEM body ``k``.
     """
 
     def __init__(self, model, data, system: DemSystem, geoms, offset, dem_steps: int,
-                 mujoco_substeps: int, knuckles: bool = True):
+                 mujoco_substeps: int, knuckles: bool = True, wedges=None):
         self.model, self.data, self.system = model, data, system
         self.geoms = np.asarray(geoms, dtype=int)
         m = len(self.geoms)
@@ -331,8 +362,18 @@ class Coupling:
         radius = np.minimum(radius, np.minimum(front, back) - inset)
         knuckle_half = np.stack([np.minimum(size[kn, 2], size[kn + 1, 2]) - inset, radius,
                                  radius], axis=1).reshape(-1, 3)
-        self.half = np.concatenate([size, knuckle_half])
-        self.shape = np.array([SHAPE_BOX] * m + [SHAPE_CYLINDER] * len(self.joints), np.int64)
+        seg_half, seg_shape, seg_taper = size.copy(), np.full(m, SHAPE_BOX), np.zeros(m)
+        if wedges is not None:
+            ends = np.asarray(wedges, dtype=float)
+            if ends.shape != (m, 2) or not np.all(np.isfinite(ends)) or np.any(ends < 0.0):
+                raise ValueError(f"wedges must be ({m}, 2) half widths >= 0 m, got {ends!r}")
+            seg_half[:, 1] = 0.5 * (ends[:, 0] + ends[:, 1])
+            seg_taper = (ends[:, 1] - ends[:, 0]) / (2.0 * size[:, 0])
+            seg_shape[:] = SHAPE_WEDGE
+        self.half = np.concatenate([seg_half, knuckle_half])
+        self.taper = np.concatenate([seg_taper, np.zeros(len(self.joints))])
+        self.shape = np.concatenate([seg_shape, np.full(len(self.joints), SHAPE_CYLINDER)]
+                                    ).astype(np.int64)
         self.owner = np.concatenate([np.arange(m), kn + 1]).astype(int)
         self.exchanges = 0
         self.momentum_residual = 0.0  # N, largest |sum of body forces + grains' reaction|
@@ -379,14 +420,16 @@ class Coupling:
         self._check_inside(centers, rotations)
         self._centers = centers - self.offset
         self.system.set_bodies(centers, rotations, self.half, vel, omg, self.shape,
-                               keep_forces=True)
+                               self.taper, keep_forces=True)
 
     def _check_inside(self, centers: np.ndarray, rotations: np.ndarray) -> None:
         """Raise :class:`BedTooSmall` if a body's bounding box (DEM frame) comes within
         :data:`WALL_CLEARANCE` grain diameters of the container's x, y walls or floor."""
         box = self.system.box
         margin = WALL_CLEARANCE * 2.0 * float(np.max(self.system.rad)) if self.system.n else 0.0
-        reach = np.einsum("kij,kj->ki", np.abs(rotations), self.half)  # a box's
+        widest = self.half.copy()
+        widest[:, 1] += np.abs(self.taper) * self.half[:, 0]  # a wedge's wide end
+        reach = np.einsum("kij,kj->ki", np.abs(rotations), widest)  # a box's
         cyl = self.shape == SHAPE_CYLINDER  # axis (column 0) of half length h, radius r
         axis = rotations[cyl][:, :, 0]
         h, r = self.half[cyl, 0], self.half[cyl, 1]
@@ -626,7 +669,10 @@ class DemSwim:
                  margin: float = 1.0, numerics: CouplingNumerics = CouplingNumerics(),
                  out: str | os.PathLike | None = None, still: bool = False,
                  progress: bool = False, resume: bool = True,
-                 grain_friction: float | None = None):
+                 grain_friction: float | None = None, smooth_taper: bool = False):
+        if not isinstance(smooth_taper, bool):
+            raise ValueError(f"smooth_taper must be True or False, got {smooth_taper!r}")
+        self.smooth_taper = smooth_taper
         if grain_friction is not None and not (math.isfinite(grain_friction)
                                                and 0.0 <= grain_friction <= MAX_GRAIN_FRICTION):
             raise ValueError(f"grain_friction must lie in [0, {MAX_GRAIN_FRICTION:g}], got "
@@ -647,6 +693,7 @@ class DemSwim:
         self.model = bare_body(sc)
         self.data = mujoco.MjData(self.model)
         self.geoms = segment_geoms(self.model)
+        self.wedges = taper_wedges(sc, self.model, self.geoms) if smooth_taper else None
         self.recorder = PoseRecorder(self.model, sc)
         self.records = {k: [] for k in ("time", "psi", "depth", "velocity", "force", "axis")}
         self.t_wall0 = time.perf_counter()
@@ -669,7 +716,7 @@ class DemSwim:
             system.mu_pp = self.grain_friction
         self.surface_z = bed.surface_z
         self.coupling = Coupling(self.model, self.data, system, self.geoms, offset,
-                                 self.dem_steps, self.mj_substeps)
+                                 self.dem_steps, self.mj_substeps, wedges=self.wedges)
         self.coupling.place_bodies()  # at rest: qvel is zero
         self.removed = int(system.overlaps_bodies().sum())
         system.remove_particles(system.overlaps_bodies())  # (forces recomputed on the next step)
@@ -788,7 +835,8 @@ class DemSwim:
         return (f"{sorted(sc.as_dict().items())!r} mode={self.mode} still={self.still} "
                 f"dem_dt={self.dem_dt!r} dem_steps={self.dem_steps} "
                 f"mj_substeps={self.mj_substeps} plan={self.plan!r}"
-                + ("" if self.grain_friction is None else f" mu_pp={self.grain_friction!r}"))
+                + ("" if self.grain_friction is None else f" mu_pp={self.grain_friction!r}")
+                + (" smooth_taper=True" if self.smooth_taper else ""))
 
     def _load(self) -> None:
         with np.load(self.out / "run.npz", allow_pickle=False) as z:
@@ -810,7 +858,7 @@ class DemSwim:
         full = mujoco.mjtState.mjSTATE_INTEGRATION
         mujoco.mj_setState(self.model, self.data, data["mj_state"], full)
         self.coupling = Coupling(self.model, self.data, system, self.geoms, data["offset"],
-                                 self.dem_steps, self.mj_substeps)
+                                 self.dem_steps, self.mj_substeps, wedges=self.wedges)
         self.coupling.exchanges = int(data["exchanges"])
         self.coupling.momentum_residual = float(data["momentum_residual"])
         self.coupling.ring = RingMeter.from_state(data["ring"])
@@ -859,7 +907,8 @@ class DemSwim:
                  "fill_height_m": float(self.plan.fill_height), "mode": self.mode,
                  "bed_margin": self.margin,
                  "dem_dt": self.dem_dt, "mujoco_dt": float(self.model.opt.timestep),
-                 "exchange_interval": c.interval, "mu_pp": float(self.system.mu_pp)}
+                 "exchange_interval": c.interval, "mu_pp": float(self.system.mu_pp),
+                 "smooth_taper": self.smooth_taper}
         return res, extra
 
 
@@ -908,20 +957,23 @@ class DemSwim:
 def swim_dem(scenario: Scenario, mode: str = "tiny", *, depth: float | None = None,
              margin: float = 1.0, numerics: CouplingNumerics = CouplingNumerics(),
              out: str | os.PathLike | None = None, still: bool = False, progress: bool = False,
-             resume: bool = True, grain_friction: float | None = None
-             ) -> tuple[SwimResult, dict, dict]:
+             resume: bool = True, grain_friction: float | None = None,
+             smooth_taper: bool = False) -> tuple[SwimResult, dict, dict]:
     """Swim ``scenario`` in a DEM bed of ``mode`` (module docstring). With ``out`` the poured bed
     and a checkpoint after every sample are written there and a rerun resumes from them.
     ``still`` holds the servos on the t = 0 shape (no gait) from rest. ``grain_friction``:
     the grains' mu_pp from the body's insertion on (None: table S1's; the bed is poured and
     settled with table S1's either way, so it keeps that packing), one of the parameters that
-    "can be easily varied" in the simulation (section 8).
+    "can be easily varied" in the simulation (section 8). ``smooth_taper``: the tapered
+    sandfish's segments are wedges of the taper's own widths in the DEM instead of boxes of
+    its mean width over each (:func:`taper_wedges`; MuJoCo's body is the same).
 
     Returns (the measured :class:`SwimResult`, the DEM's numbers: grains, steps, wall_time_s,
     momentum_residual, packing near the body, ...; the per-segment records of
     :meth:`DemSwim.segment_records`)."""
     run = DemSwim(scenario, mode, depth=depth, margin=margin, numerics=numerics, out=out,
-                  still=still, progress=progress, resume=resume, grain_friction=grain_friction)
+                  still=still, progress=progress, resume=resume, grain_friction=grain_friction,
+                  smooth_taper=smooth_taper)
     run.run()
     res, extra = run.result()
     return res, extra, run.segment_records()

@@ -25,6 +25,7 @@ from sandfish.dem.intruders import (
     N_FACES,
     SHAPE_BOX,
     SHAPE_CYLINDER,
+    SHAPE_WEDGE,
     BoxBodies,
     RodMotion,
     bodies_overlap_mask,
@@ -233,13 +234,15 @@ class DemSystem:
             return np.zeros(self.n, bool)
         return intruder_overlap_mask(self.pos, self.rad, rod)
 
-    def set_bodies(self, center, rotation, half_extents, velocity, omega, shape=None, *,
-                   keep_forces: bool = False) -> None:
+    def set_bodies(self, center, rotation, half_extents, velocity, omega, shape=None,
+                   taper=None, *, keep_forces: bool = False) -> None:
         """Place M rigid boxes (a body's segments) at their current poses and velocities, for
         the next :meth:`step` (they move kinematically over it: see
         :class:`sandfish.dem.intruders.BoxBodies` for the arrays, world frame, SI). The grains'
         contact history on box ``b`` is kept while the number of boxes stays the same.
-        ``shape``: (M,) ``SHAPE_BOX`` (default) or ``SHAPE_CYLINDER`` per body.
+        ``shape``: (M,) ``SHAPE_BOX`` (default), ``SHAPE_CYLINDER`` or ``SHAPE_WEDGE`` per
+        body; ``taper``: (M,) a wedge's change of half width per m of its local x (default 0;
+        a wedge's half width must stay >= 0 at both ends, the others' taper 0).
 
         ``keep_forces``: the grains keep the forces of the last step (with the boxes where the
         DEM had moved them) for the first half kick, instead of a fresh force pass at the new
@@ -251,22 +254,33 @@ class DemSystem:
         half = np.ascontiguousarray(half_extents, dtype=float).reshape(m, 3)
         velocity = np.ascontiguousarray(velocity, dtype=float).reshape(m, 3)
         omega = np.ascontiguousarray(omega, dtype=float).reshape(m, 3)
+        taper = (np.zeros(m) if taper is None
+                 else np.ascontiguousarray(taper, dtype=float).reshape(m))
         if not np.all(half > 0):
             raise ValueError(f"half_extents must be > 0 m, got {half!r}")
         for name, arr in (("center", center), ("rotation", rotation), ("velocity", velocity),
-                          ("omega", omega)):
+                          ("omega", omega), ("taper", taper)):
             if not np.all(np.isfinite(arr)):
                 raise ValueError(f"{name} of the bodies must be finite, got {arr!r}")
         shape = (np.full(m, SHAPE_BOX, np.int64) if shape is None
                  else np.ascontiguousarray(shape, dtype=np.int64).reshape(m))
-        if not np.all((shape == SHAPE_BOX) | (shape == SHAPE_CYLINDER)):
-            raise ValueError(f"shape must hold {SHAPE_BOX} (box) or {SHAPE_CYLINDER} "
-                             f"(cylinder), got {shape!r}")
+        if not np.all((shape == SHAPE_BOX) | (shape == SHAPE_CYLINDER)
+                      | (shape == SHAPE_WEDGE)):
+            raise ValueError(f"shape must hold {SHAPE_BOX} (box), {SHAPE_CYLINDER} "
+                             f"(cylinder) or {SHAPE_WEDGE} (wedge), got {shape!r}")
+        wedge = shape == SHAPE_WEDGE
+        narrowest = half[:, 1] - np.abs(taper) * half[:, 0]
+        if np.any(taper[~wedge] != 0.0) or np.any(narrowest[wedge] < -1e-12 * half[wedge, 1]):
+            raise ValueError("taper must be 0 on boxes and cylinders and keep a wedge's half "
+                             f"width >= 0 at both ends (|taper| <= half width / half length), "
+                             f"got {taper!r}")
         if m != self.bodies.center.shape[0]:
             self.slot_body[:] = -1
             self.shear_body[:] = 0.0
-        self.bodies = BoxBodies(center, rotation, half, np.linalg.norm(half, axis=1), velocity,
-                                omega, shape)
+        widest = half.copy()
+        widest[:, 1] += np.abs(taper) * half[:, 0]
+        self.bodies = BoxBodies(center, rotation, np.concatenate([half, taper[:, None]], 1),
+                                np.linalg.norm(widest, axis=1), velocity, omega, shape)
         if not keep_forces:
             self._forces_valid = False
 
@@ -491,8 +505,12 @@ class DemSystem:
             if name in data:  # checkpoints from before the coupled bodies lack their history
                 setattr(sys_, name, np.ascontiguousarray(data[name]))
         if "bodies_center" in data:
-            sys_.bodies = BoxBodies(*(np.ascontiguousarray(data[f"bodies_{k}"])
-                                      for k in BoxBodies._fields))
+            arrays = {k: np.ascontiguousarray(data[f"bodies_{k}"]) for k in BoxBodies._fields}
+            half = arrays["half_extents"]
+            if half.shape[1] == 3:  # checkpoints from before the wedges: no taper column
+                arrays["half_extents"] = np.ascontiguousarray(
+                    np.concatenate([half, np.zeros((half.shape[0], 1))], axis=1))
+            sys_.bodies = BoxBodies(**arrays)
         for name in ("time", "k", "gn", "gt", "kt", "mu_pp", "mu_wall", "mu_bp", "intruder_time"):
             setattr(sys_, name, float(data[f"s_{name}"]))
         sys_.steps = int(data["s_steps"])

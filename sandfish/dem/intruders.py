@@ -19,9 +19,10 @@ import numpy as np
 
 from sandfish.dem.contact import contact_force
 
-__all__ = ["N_FACES", "SHAPE_BOX", "SHAPE_CYLINDER", "RodMotion", "closest_on_intruder",
-           "intruder_forces", "intruder_overlap_mask", "BODY_SLOTS", "BoxBodies", "no_bodies",
-           "turned", "body_poses", "bodies_forces", "bodies_overlap_mask"]
+__all__ = ["N_FACES", "SHAPE_BOX", "SHAPE_CYLINDER", "SHAPE_WEDGE", "RodMotion",
+           "closest_on_intruder", "intruder_forces", "intruder_overlap_mask", "BODY_SLOTS",
+           "BoxBodies", "no_bodies", "turned", "body_poses", "bodies_forces",
+           "bodies_overlap_mask"]
 
 # Faces of the rigid intruder, in the order the face-force accumulator stores them. For the
 # square rod: the two end caps (+x, -x of the rod frame), then the four sides (+y, -y, +z, -z).
@@ -30,6 +31,11 @@ __all__ = ["N_FACES", "SHAPE_BOX", "SHAPE_CYLINDER", "RodMotion", "closest_on_in
 N_FACES = 6
 SHAPE_BOX = 0
 SHAPE_CYLINDER = 1
+# A box whose half width changes linearly along its x (a right prism on a trapezoid): half
+# width half[1] + half[3] * x at local x in [-half[0], half[0]], half height half[2]. Faces as
+# the box's, its sides the two inclined ones. The tapered sandfish's segments as the smooth
+# taper of section 4.1 instead of a staircase of boxes (sandfish.dem.coupled).
+SHAPE_WEDGE = 2
 
 
 class RodMotion(NamedTuple):
@@ -57,6 +63,7 @@ class RodMotion(NamedTuple):
 @nb.njit(cache=True)
 def closest_on_intruder(shape, half, px, py, pz):
     """Closest surface point of the intruder (rod frame) to p, and the face it lies on.
+    ``half``: (hx, hy, hz), and for :data:`SHAPE_WEDGE` a fourth entry, its taper.
 
     Returns (qx, qy, qz, inside, face). ``inside`` is True when p is inside the solid; q is then
     the nearest point on the surface. Face numbering: see N_FACES.
@@ -94,6 +101,8 @@ def closest_on_intruder(shape, half, px, py, pz):
         if ay >= az:
             return qx, qy, qz, False, 2 if py >= 0 else 3
         return qx, qy, qz, False, 4 if pz >= 0 else 5
+    if shape == SHAPE_WEDGE:
+        return _closest_on_wedge(half, px, py, pz)
     # cylinder: axis along x, radius half[1], half length hx
     rc = half[1]
     rho = math.sqrt(py * py + pz * pz)
@@ -118,6 +127,53 @@ def closest_on_intruder(shape, half, px, py, pz):
     if abs(px - qx) >= rho - rq:
         return qx, qy, qz, False, 0 if px >= 0 else 1
     return qx, qy, qz, False, side
+
+
+@nb.njit(cache=True)
+def _closest_on_segment(ax, ay, bx, by, px, py):
+    """Closest point to (px, py) on the segment from (ax, ay) to (bx, by), and its squared
+    distance."""
+    ex = bx - ax
+    ey = by - ay
+    ll = ex * ex + ey * ey
+    t = 0.0 if ll == 0.0 else min(max(((px - ax) * ex + (py - ay) * ey) / ll, 0.0), 1.0)
+    qx = ax + t * ex
+    qy = ay + t * ey
+    return qx, qy, (px - qx) ** 2 + (py - qy) ** 2
+
+
+@nb.njit(cache=True)
+def _closest_on_wedge(half, px, py, pz):
+    """:func:`closest_on_intruder` for :data:`SHAPE_WEDGE`: the trapezoid's closest boundary
+    point in x-y (by its symmetry in y, on the edges of its upper half), combined with the
+    height's interval as for any right prism."""
+    hx = half[0]
+    hz = half[2]
+    front = half[1] + half[3] * hx  # half width at x = +hx
+    back = half[1] - half[3] * hx
+    sy = 1.0 if py >= 0.0 else -1.0
+    ay = abs(py)
+    inside_xy = abs(px) <= hx and ay <= half[1] + half[3] * px
+    qx, qy, d2 = _closest_on_segment(hx, 0.0, hx, front, px, ay)
+    face = 0
+    bx, by, e2 = _closest_on_segment(-hx, 0.0, -hx, back, px, ay)
+    if e2 < d2:
+        qx, qy, d2, face = bx, by, e2, 1
+    bx, by, e2 = _closest_on_segment(-hx, back, hx, front, px, ay)
+    if e2 < d2:
+        qx, qy, d2, face = bx, by, e2, 2 if sy > 0.0 else 3
+    d = math.sqrt(d2)
+    face_z = 4 if pz >= 0.0 else 5
+    if inside_xy:
+        if abs(pz) < hz:
+            if d <= hz - abs(pz):
+                return qx, sy * qy, pz, True, face
+            return px, py, math.copysign(hz, pz), True, face_z
+        return px, py, math.copysign(hz, pz), False, face_z
+    qz = min(max(pz, -hz), hz)
+    if abs(pz) - hz > d:
+        return qx, sy * qy, qz, False, face_z
+    return qx, sy * qy, qz, False, face
 
 
 @nb.njit(cache=True, inline="always")
@@ -255,12 +311,13 @@ class BoxBodies(NamedTuple):
     Attributes:
       center: (M, 3) box centres at the start of the loop, m, world frame.
       rotation: (M, 3, 3) box axes as columns (world = rotation @ local) at the start.
-      half_extents: (M, 3) half sizes along the box axes, m.
+      half_extents: (M, 4) half sizes along the box axes (m), then the taper of a
+        :data:`SHAPE_WEDGE` (the change of its half width per unit of local x; 0 otherwise).
       bounding_radius: (M,) radius of the sphere about the centre holding the box, m.
       velocity: (M, 3) translational velocity of the centre, m/s, world frame.
       omega: (M, 3) angular velocity, rad/s, world frame.
-      shape: (M,) :data:`SHAPE_BOX` or :data:`SHAPE_CYLINDER` (axis along the local x, radius
-        ``half_extents[:, 1]``), int64.
+      shape: (M,) :data:`SHAPE_BOX`, :data:`SHAPE_CYLINDER` (axis along the local x, radius
+        ``half_extents[:, 1]``) or :data:`SHAPE_WEDGE`, int64.
     """
 
     center: np.ndarray
@@ -274,7 +331,7 @@ class BoxBodies(NamedTuple):
 
 def no_bodies() -> BoxBodies:
     """The empty :class:`BoxBodies` (M = 0)."""
-    return BoxBodies(np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros(0),
+    return BoxBodies(np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 4)), np.zeros(0),
                      np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, np.int64))
 
 
