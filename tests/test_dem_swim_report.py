@@ -9,6 +9,7 @@ import pytest
 from test_dem_swim_law import records_of_states
 
 from sandfish.dem.fit import load_medium
+from sandfish.dem.head_drag import head_drag_ratio
 from sandfish.dem.swim_law import body_scaled, face_corrected
 from sandfish.experiments import dem_swim_report as report_module
 from sandfish.experiments.dem_swim_report import (
@@ -18,6 +19,7 @@ from sandfish.experiments.dem_swim_report import (
     SWIM_LAW_MEDIUM,
     across_heads,
     eta_slopes,
+    head_drags,
     markdown,
     measure,
     paper_target,
@@ -108,6 +110,7 @@ def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
         0.5, abs=2e-3)
     assert "faces factor of that run" in text
     assert across_heads(report["runs"]) == []  # one head only
+    assert report["head_drag"] == [] and "### The head's drag" not in text
 
 
 def test_across_heads_takes_the_sandfishs_other_head_in_the_same_medium():
@@ -128,6 +131,48 @@ def test_across_heads_takes_the_sandfishs_other_head_in_the_same_medium():
     assert rows["face_factor"]["errors"] == [0.03, -0.02]
     one_head = [entry("t", "tapered", "lp", [("t2", 0.01, 0.02)]), entries[1]]
     assert across_heads(one_head) == []
+
+
+def test_the_head_drag_pairs_the_two_heads_of_one_medium_and_frequency(tmp_path, monkeypatch):
+    names = ["sandfish-tapered-lp-4hz", "sandfish-uniform-lp-4hz", "sandfish-tapered-lp-2hz",
+             "sandfish-tapered-cp-4hz", "robot-n7"]
+    points = {p.name: p for p in POINTS}
+    runs = []
+    # (random states: seeds 5 and 3 give the two heads' regions a net drag)
+    for seed, name in zip([5, 3, 1, 2, 4], names, strict=True):
+        _fake_run(tmp_path / name, points[name], 0.03, 0.4, seed)
+        runs.append(report_module._load_run(tmp_path / name))
+    swum = []
+    monkeypatch.setattr(report_module, "_swim_eta",
+                        lambda sc, medium: swum.append(sc) or 0.123)
+    # no DEM rod law, no checks under tmp_path
+    rows = head_drags(runs, root=tmp_path, checks_dir=tmp_path / "checks")
+    assert [(r["tapered"], r["uniform"]) for r in rows] == [
+        ("sandfish-tapered-lp-4hz", "sandfish-uniform-lp-4hz")]
+    (_, _, rec_t, _), (_, _, rec_u, _) = runs[0], runs[1]
+    sc_t, sc_u = (points[n].scenario().replace(depth=0.03) for n in names[:2])
+    want = head_drag_ratio(rec_t, rec_u, sc_t, sc_u, report_module.START_UP_CYCLES / 4.0)
+    row = rows[0]
+    assert row["ratio"] == want["ratio"] and row["tapered_n"] == want["tapered_n"]
+    assert row["paper"] == target("rft.head_drag_reduced").value
+    assert row["wedge_dem_rod"] is None and 0.0 < row["wedge_table_s3"]["ratio"] < 1.0
+    # the tapered twin with the DEM's ratio as its head drag, in table S3's medium
+    assert row["rft_eta_at_ratio"] == 0.123
+    assert swum[-1].shape == "tapered" and swum[-1].head_drag == want["ratio"]
+    assert swum[-1].medium == sc_t.medium
+    assert row["smooth_taper"] is False and row["eta"] == row["uniform_eta"] == 0.5
+    # a smooth-taper check of the tapered run: a row of its own against the same flat head
+    check = next(c for c in report_module.CHECKS
+                 if c.smooth_taper and c.base == "sandfish-tapered-lp-4hz")
+    _fake_run(tmp_path / "checks" / check.name, points[check.base], 0.03, 0.4, 5)
+    result_path = tmp_path / "checks" / check.name / "result.json"
+    result_path.write_text(json.dumps({**json.loads(result_path.read_text()),
+                                       "smooth_taper": True, "eta": 0.52}))
+    rows = head_drags(runs, root=tmp_path, checks_dir=tmp_path / "checks")
+    assert [(r["tapered"], r["uniform"], r["smooth_taper"], r["eta"]) for r in rows] == [
+        ("sandfish-tapered-lp-4hz", "sandfish-uniform-lp-4hz", False, 0.5),
+        (check.name, "sandfish-uniform-lp-4hz", True, 0.52)]
+    assert rows[1]["ratio"] == row["ratio"]  # the same records (seed 5) here
 
 
 def _entry(name, body, shape, n_segments, frequency, v_over_lambda, rft_eta):

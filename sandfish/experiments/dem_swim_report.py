@@ -56,6 +56,7 @@ from pathlib import Path
 import numpy as np
 
 from sandfish.dem.fit import save_medium
+from sandfish.dem.head_drag import head_drag_ratio, wedge_drag_ratio
 from sandfish.dem.swim_law import (
     body_scaled,
     face_corrected,
@@ -74,7 +75,7 @@ from sandfish.targets import Target, target
 __all__ = ["POINTS", "CHECKS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_CHECKS", "SWIM_SUMMARY",
            "SWIM_LAW_MEDIUM", "SIDES_FACTOR_MEDIUM", "FACE_FACTOR_MEDIUM", "Point", "Check",
            "paper_target", "run_point", "open_run", "measure", "measure_checks", "eta_slopes",
-           "markdown", "load_report", "across_heads", "summary_runs", "main"]
+           "markdown", "load_report", "across_heads", "head_drags", "summary_runs", "main"]
 
 #: Relative to the repository root.
 SWIM_RUNS = Path("docs") / "dem" / "swim-runs"
@@ -154,10 +155,11 @@ class Check:
     changed (``what`` says which): the DEM step or the MuJoCo step (s), the DEM steps per
     exchange (None: the run's default), the bed's clearances times ``bed_margin``, the body's
     ``depth`` (m; None: the model's burial depth), the bed's ``seed`` (another pour of the
-    same bed), the grains' friction (``grain_friction``, the medium itself), or the bed's
-    ``mode`` (the paper's container). Its eta against
-    the base run's tells whether the numbers of the table are converged, free of the walls, how
-    they depend on depth, and how far another bed moves them."""
+    same bed), the grains' friction (``grain_friction``, the medium itself), the bed's
+    ``mode`` (the paper's container), or the body's shape in the DEM (``smooth_taper``). Its
+    eta against the base run's tells whether the numbers of the table are converged, free of
+    the walls, how they depend on depth, how far another bed moves them, and what the
+    staircase of the tapered body's boxes costs."""
 
     name: str
     base: str
@@ -179,6 +181,9 @@ class Check:
     #: the bed's mode (sandfish.dem.coupled.plan_bed): "user" as the table, or "paper" (the
     #: paper's container)
     mode: str = "user"
+    #: the tapered sandfish's segments as wedges of the taper's own widths in the DEM
+    #: (sandfish.dem.coupled.taper_wedges) instead of boxes of its mean width over each
+    smooth_taper: bool = False
 
     def point(self) -> Point:
         """The base point."""
@@ -235,6 +240,13 @@ CHECKS: tuple[Check, ...] = (
           "every bed clearance x 1.5 (ahead, behind, sides, floor), at 10-step exchanges and "
           "the MuJoCo step 1e-4 s", mujoco_dt=1e-4, exchange_steps=10, bed_margin=1.5,
           against=_EX10_1E4),
+    # the head's taper smooth (wedges of the taper's widths) instead of the staircase of the
+    # segments' boxes (sandfish.dem.head_drag: the staircase's head drags 0.83-0.92 of the flat
+    # head's, a smooth taper by the rod laws 0.64-0.72), in the table's bed, at the defaults
+    *(Check(f"{base}-smooth-taper", base,
+            "the taper smooth: each segment a wedge of the taper's widths in the DEM, not a "
+            "box of its mean width", smooth_taper=True)
+      for base in ("sandfish-tapered-lp-4hz", "sandfish-tapered-cp-4hz")),
     # the paper's container (section 3, table S1: sandfish.dem.coupled's paper mode) instead of
     # the user bed, at the defaults
     Check("sandfish-tapered-lp-4hz-paper", "sandfish-tapered-lp-4hz",
@@ -307,7 +319,7 @@ def open_run(point: Point | Check, out: Path, progress: bool = False):
         numerics = CouplingNumerics(point.dem_dt, point.mujoco_dt, interval)
         return DemSwim(point.scenario(), point.mode, depth=point.depth, margin=point.bed_margin,
                        numerics=numerics, out=out, progress=progress,
-                       grain_friction=point.grain_friction)
+                       grain_friction=point.grain_friction, smooth_taper=point.smooth_taper)
     return DemSwim(point.scenario(), "user", out=out, progress=progress)
 
 
@@ -342,7 +354,8 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
             continue
         against = None if base_path == table_run else by_name[check.against]
         base_bed = (0, 1.0, None, "user") if against is None else _bed_of(against)
-        if run["grains"] != base["grains"] and _bed_of(check) == base_bed:
+        poured = [r["grains"] + r.get("grains_removed", 0) for r in (run, base)]
+        if poured[0] != poured[1] and _bed_of(check) == base_bed:
             # meant for the same bed, but run in another pour of it (such as a bed planned
             # before its box was rounded to the micrometre, sandfish.dem.coupled.BED_DECIMALS)
             what = (f"{what}; in another pour of the bed ({run['grains']:,} grains against "
@@ -427,6 +440,7 @@ def _ran_as(result: dict, check: Check) -> bool:
     substeps = math.ceil(steps * result["dem_dt"] / mujoco_dt - 1e-9)
     return (check.dem_dt is None and check.depth is None and check.bed_margin == 1.0
             and check.seed == 0 and check.grain_friction is None and check.mode == "user"
+            and not check.smooth_taper
             and round(result["exchange_interval"] / result["dem_dt"]) == steps
             and math.isclose(result["mujoco_dt"], result["exchange_interval"] / substeps,
                              rel_tol=1e-9))
@@ -584,12 +598,64 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
     checks = measure_checks(checks_dir, runs_dir, root)
     checked = {row["name"] for row in checks}
     return {"runs": entries, "eta_slope": eta_slopes(entries),
+            "head_drag": head_drags(runs, root, checks_dir),
             "not_run": [p.name for p in POINTS if p.name not in done],
             "checks": checks, "over_beds": over_beds(checks, entries),
             # a check is not run unless its run is there, or the table's run is its run
             "checks_not_run": [c.name for c in CHECKS if c.name not in checked
                                and not _is_table_run(runs_dir, c)],
             "wall_time_s": time.perf_counter() - t0}
+
+
+def head_drags(runs: list[tuple], root: Path | str = ".",
+               checks_dir: Path | str = SWIM_CHECKS) -> list[dict]:
+    """The tapered head's drag over the flat head's (:mod:`sandfish.dem.head_drag`) for every
+    medium and frequency with a run of both heads (``runs``: :func:`_load_run`'s tuples), over
+    the measured cycle, and for every finished smooth-taper check in ``checks_dir`` against the
+    flat head of its run's medium and frequency; beside it the rod laws' smooth taper (table
+    S3's and, for 3 mm glass, the project's DEM rod law), the paper's 30 per cent, the RFT twins
+    (table S3) of both heads, and the tapered one with the model's head drag (the paper's 0.3
+    on every leading face) replaced by the DEM's ratio."""
+    by_key = {}
+    for point, result, records, _ in runs:
+        sc = point.scenario().replace(depth=result["depth"])
+        if sc.body == "sandfish":
+            by_key[(sc.medium_name, sc.frequency, sc.shape)] = (point.name, sc, records,
+                                                                result)
+    tapered = [value for key, value in sorted(by_key.items()) if key[2] == "tapered"]
+    for check in CHECKS:
+        folder = Path(checks_dir) / check.name
+        if check.smooth_taper and (folder / "result.json").is_file():
+            _, result, records, _ = _load_run(folder)
+            if result.get("complete", True):
+                sc = check.scenario().replace(depth=result["depth"])
+                tapered.append((check.name, sc, records, result))
+    rows = []
+    for name, sc, records, result in tapered:
+        flat = by_key.get((sc.medium_name, sc.frequency, "uniform"))
+        if flat is None:
+            continue
+        flat_name, flat_sc, flat_records, flat_result = flat
+        measured = head_drag_ratio(records, flat_records, sc, flat_sc,
+                                   START_UP_CYCLES / sc.frequency)
+        dem_rod = _DEM_ROD_MEDIA.get(sc.medium_name)
+        rod_wedge = (wedge_drag_ratio(medium_from_dict(json.loads(
+            (Path(root) / dem_rod).read_text()))) if dem_rod is not None
+            and (Path(root) / dem_rod).is_file() else None)
+        rows.append({"medium": sc.medium_name, "frequency": sc.frequency, "tapered": name,
+                     "smooth_taper": bool(result.get("smooth_taper", False)),
+                     "uniform": flat_name, **measured, "eta": result["eta"],
+                     "uniform_eta": flat_result["eta"],
+                     "wedge_table_s3": wedge_drag_ratio(sc.medium),
+                     "wedge_dem_rod": rod_wedge,
+                     "paper": target("rft.head_drag_reduced").value,
+                     "rft_tapered_eta": result["rft_eta"],
+                     "rft_uniform_eta": flat_result["rft_eta"],
+                     # (a head drag is a factor in [0, 10]: sandfish.scenario.FIELDS)
+                     "rft_eta_at_ratio": _swim_eta(sc.replace(head_drag=measured["ratio"]),
+                                                   sc.medium)
+                     if 0.0 <= measured["ratio"] <= 10.0 else None})
+    return rows
 
 
 def across_heads(entries: list[dict]) -> list[dict]:
@@ -622,6 +688,40 @@ def _across_heads(entries: list[dict]) -> list[str]:
                 f"{names[row['correction']]} {100 * min(row['errors']):+.1f} to "
                 f"{100 * max(row['errors']):+.1f} % over {len(row['errors'])} pairs"
                 for row in rows) + "."]
+
+
+def _head_drags(rows: list[dict]) -> list[str]:
+    if not rows:
+        return []
+    out = ["", "### The head's drag, tapered against flat", "",
+           "The DEM's mean force along the swimming direction over the measured cycle on the "
+           "first fifth of the body (every segment of the head's taper, which ends at 1/6), the "
+           "tapered body's against the uniform one's in the same medium and gait "
+           "(`sandfish.dem.head_drag`; both regions have the same sides). The tapered body is "
+           "the segments' boxes, a staircase of shoulders, or (`smooth`) wedges of the taper's "
+           "own widths in the DEM (`sandfish dem swim --smooth-taper`). Beside it what a rod law "
+           "gives a smooth taper moving straight ahead (its inclined faces as rod sides at the "
+           "taper's half angle of 21.8 deg; in brackets the normal stresses only), the paper's "
+           "30 per cent (section 4.1), both DEM etas, and the RFT twins (table S3): the "
+           "tapered one with its head drag at the paper's 0.3 and at the DEM's ratio, and the "
+           "uniform one.", "",
+           "| tapered run | medium | f (Hz) | DEM force, tapered / flat (mN) | DEM ratio "
+           "| smooth taper, DEM rod law | smooth taper, table S3 | paper "
+           "| DEM eta, tapered / uniform | RFT tapered, head drag 0.3 / DEM ratio "
+           "| RFT uniform |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        rod = r["wedge_dem_rod"]
+        rod = "-" if rod is None else f"{rod['ratio']:.2f} ({rod['frictionless']:.2f})"
+        s3 = r["wedge_table_s3"]
+        name = r["tapered"] + (" (smooth)" if r["smooth_taper"] else "")
+        out.append(f"| {name} | {r['medium']} | {r['frequency']:g} | "
+                   f"{1e3 * r['tapered_n']:.0f} / {1e3 * r['uniform_n']:.0f} | "
+                   f"{r['ratio']:.2f} | {rod} | {s3['ratio']:.2f} ({s3['frictionless']:.2f}) | "
+                   f"{r['paper']:g} | {r['eta']:.3f} / {r['uniform_eta']:.3f} | "
+                   f"{r['rft_tapered_eta']:.3f} / {_f(r['rft_eta_at_ratio'])} | "
+                   f"{r['rft_uniform_eta']:.3f} |")
+    return out
 
 
 def eta_slopes(entries: list[dict]) -> list[dict]:
@@ -741,6 +841,7 @@ def markdown(report: dict | None) -> list[str]:
                    f"{', '.join(f'{f:g}' for f in s['frequencies'])} Hz): eta = "
                    f"{s['eta_slope']:.3f} (the RFT twins' slope {s['rft_eta_slope']:.3f}"
                    f"{paper}{left}).")
+    out += _head_drags(report.get("head_drag", []))
     beyond = [e for e in report["runs"] if e.get("limits_exceeded")]
     if beyond:
         out += ["", "Gaits beyond the servos (`sandfish.scenario.gait_limits_exceeded`; the RFT "
