@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test test-all bench lint reproduce reproduce-quick reproduce-dem reproduce-rft3d reproduce-dem-swim clean \
+.PHONY: install demo test test-all bench lint reproduce reproduce-quick reproduce-dem reproduce-rft3d reproduce-dem-swim clean clean-cache \
 	system-deps
 
 install: $(STAMP)
@@ -66,5 +66,11 @@ system-deps:
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq liggghts) >/dev/null || \
 	  { echo "could not install liggghts: run 'apt-get install liggghts' as root"; exit 1; }; }
 
-clean:
+# numba caches each kernel per source file and does not see a change in a kernel it calls from
+# another file (the DEM's step loop in sandfish/dem/integrate.py kept a cached bodies_forces of
+# sandfish/dem/intruders.py after that file changed): after editing a numba kernel, run this.
+clean-cache:
+	find sandfish -name '*.nbi' -delete -o -name '*.nbc' -delete
+
+clean: clean-cache
 	rm -rf $(VENV) build *.egg-info
