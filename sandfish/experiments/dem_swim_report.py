@@ -240,13 +240,14 @@ CHECKS: tuple[Check, ...] = (
           "every bed clearance x 1.5 (ahead, behind, sides, floor), at 10-step exchanges and "
           "the MuJoCo step 1e-4 s", mujoco_dt=1e-4, exchange_steps=10, bed_margin=1.5,
           against=_EX10_1E4),
-    # the head's taper smooth (wedges of the taper's widths) instead of the staircase of the
-    # segments' boxes (sandfish.dem.head_drag: the staircase's head drags 0.83-0.92 of the flat
-    # head's, a smooth taper by the rod laws 0.64-0.72), in the table's bed, at the defaults
+    # the taper smooth (wedges of the taper's widths) instead of the staircase of the segments'
+    # boxes (sandfish.dem.head_drag: the staircase's head region drags 0.94-1.00 of the flat
+    # head's, a smooth taper's by the rod laws 0.64-0.72), in the table's beds, at the defaults
     *(Check(f"{base}-smooth-taper", base,
             "the taper smooth: each segment a wedge of the taper's widths in the DEM, not a "
             "box of its mean width", smooth_taper=True)
-      for base in ("sandfish-tapered-lp-4hz", "sandfish-tapered-cp-4hz")),
+      for base in ("sandfish-tapered-lp-4hz", "sandfish-tapered-cp-4hz",
+                   "sandfish-tapered-lp-2hz", "sandfish-tapered-cp-2hz")),
     # the paper's container (section 3, table S1: sandfish.dem.coupled's paper mode) instead of
     # the user bed, at the defaults
     Check("sandfish-tapered-lp-4hz-paper", "sandfish-tapered-lp-4hz",
