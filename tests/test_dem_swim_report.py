@@ -146,7 +146,9 @@ def test_the_head_drag_pairs_the_two_heads_of_one_medium_and_frequency(tmp_path,
     monkeypatch.setattr(report_module, "_swim_eta",
                         lambda sc, medium: swum.append(sc) or 0.123)
     # no DEM rod law, no checks under tmp_path
-    rows = head_drags(runs, root=tmp_path, checks_dir=tmp_path / "checks")
+    rows = head_drags(runs, root=tmp_path, checks_dir=tmp_path / "checks",
+                      face_factors={"sandfish-tapered-lp-4hz": 0.2,
+                                    "sandfish-uniform-lp-4hz": 0.4})
     assert [(r["tapered"], r["uniform"]) for r in rows] == [
         ("sandfish-tapered-lp-4hz", "sandfish-uniform-lp-4hz")]
     (_, _, rec_t, _), (_, _, rec_u, _) = runs[0], runs[1]
@@ -161,6 +163,9 @@ def test_the_head_drag_pairs_the_two_heads_of_one_medium_and_frequency(tmp_path,
     assert swum[-1].shape == "tapered" and swum[-1].head_drag == want["ratio"]
     assert swum[-1].medium == sc_t.medium
     assert row["smooth_taper"] is False and row["eta"] == row["uniform_eta"] == 0.5
+    # the table runs' faces' factors are taken as fitted, not fitted again
+    assert (row["face_factor"], row["uniform_face_factor"], row["face_factor_ratio"]) == (
+        0.2, 0.4, 0.5)
     # a smooth-taper check of the tapered run: a row of its own against the same flat head
     check = next(c for c in report_module.CHECKS
                  if c.smooth_taper and c.base == "sandfish-tapered-lp-4hz")
@@ -168,7 +173,11 @@ def test_the_head_drag_pairs_the_two_heads_of_one_medium_and_frequency(tmp_path,
     result_path = tmp_path / "checks" / check.name / "result.json"
     result_path.write_text(json.dumps({**json.loads(result_path.read_text()),
                                        "smooth_taper": True, "eta": 0.52}))
-    rows = head_drags(runs, root=tmp_path, checks_dir=tmp_path / "checks")
+    monkeypatch.setattr(report_module, "_face_factor", lambda sc, eta: 0.3)  # the check's
+    rows = head_drags(runs, root=tmp_path, checks_dir=tmp_path / "checks",
+                      face_factors={"sandfish-tapered-lp-4hz": 0.2,
+                                    "sandfish-uniform-lp-4hz": 0.4})
+    assert rows[1]["face_factor"] == 0.3 and rows[1]["face_factor_ratio"] == 0.3 / 0.4
     assert [(r["tapered"], r["uniform"], r["smooth_taper"], r["eta"]) for r in rows] == [
         ("sandfish-tapered-lp-4hz", "sandfish-uniform-lp-4hz", False, 0.5),
         (check.name, "sandfish-uniform-lp-4hz", True, 0.52)]

@@ -599,7 +599,7 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
     checks = measure_checks(checks_dir, runs_dir, root)
     checked = {row["name"] for row in checks}
     return {"runs": entries, "eta_slope": eta_slopes(entries),
-            "head_drag": head_drags(runs, root, checks_dir),
+            "head_drag": head_drags(runs, root, checks_dir, face_factors),
             "not_run": [p.name for p in POINTS if p.name not in done],
             "checks": checks, "over_beds": over_beds(checks, entries),
             # a check is not run unless its run is there, or the table's run is its run
@@ -608,15 +608,25 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
             "wall_time_s": time.perf_counter() - t0}
 
 
-def head_drags(runs: list[tuple], root: Path | str = ".",
-               checks_dir: Path | str = SWIM_CHECKS) -> list[dict]:
+def head_drags(runs: list[tuple], root: Path | str = ".", checks_dir: Path | str = SWIM_CHECKS,
+               face_factors: dict | None = None) -> list[dict]:
     """The tapered head's drag over the flat head's (:mod:`sandfish.dem.head_drag`) for every
     medium and frequency with a run of both heads (``runs``: :func:`_load_run`'s tuples), over
     the measured cycle, and for every finished smooth-taper check in ``checks_dir`` against the
     flat head of its run's medium and frequency; beside it the rod laws' smooth taper (table
     S3's and, for 3 mm glass, the project's DEM rod law), the paper's 30 per cent, the RFT twins
     (table S3) of both heads, and the tapered one with the model's head drag (the paper's 0.3
-    on every leading face) replaced by the DEM's ratio."""
+    on every leading face) replaced by the DEM's ratio; and the faces' factors that swim both
+    runs at their DEM etas (``face_factors``: those of the table's runs by name, already
+    fitted; the others are fitted here) and their ratio, tapered over flat: the taper's faces'
+    drag per unit area against the flat head's, read through the RFT."""
+    fitted = dict(face_factors or {})
+
+    def faces(name, sc, eta):
+        if name not in fitted:
+            fitted[name] = _face_factor(sc, eta)
+        return fitted[name]
+
     by_key = {}
     for point, result, records, _ in runs:
         sc = point.scenario().replace(depth=result["depth"])
@@ -643,7 +653,12 @@ def head_drags(runs: list[tuple], root: Path | str = ".",
         rod_wedge = (wedge_drag_ratio(medium_from_dict(json.loads(
             (Path(root) / dem_rod).read_text()))) if dem_rod is not None
             and (Path(root) / dem_rod).is_file() else None)
+        factor, flat_factor = (faces(name, sc, result["eta"]),
+                               faces(flat_name, flat_sc, flat_result["eta"]))
         rows.append({"medium": sc.medium_name, "frequency": sc.frequency, "tapered": name,
+                     "face_factor": factor, "uniform_face_factor": flat_factor,
+                     "face_factor_ratio": (factor / flat_factor if factor is not None
+                                           and flat_factor else None),
                      "smooth_taper": bool(result.get("smooth_taper", False)),
                      "uniform": flat_name, **measured, "eta": result["eta"],
                      "uniform_eta": flat_result["eta"],
@@ -703,14 +718,16 @@ def _head_drags(rows: list[dict]) -> list[str]:
            "own widths in the DEM (`sandfish dem swim --smooth-taper`). Beside it what a rod law "
            "gives a smooth taper moving straight ahead (its inclined faces as rod sides at the "
            "taper's half angle of 21.8 deg; in brackets the normal stresses only), the paper's "
-           "30 per cent (section 4.1), both DEM etas, and the RFT twins (table S3): the "
-           "tapered one with its head drag at the paper's 0.3 and at the DEM's ratio, and the "
-           "uniform one.", "",
+           "30 per cent (section 4.1), both DEM etas, the faces' factors that swim them (the "
+           "sides halved: `face_corrected`; their ratio is the taper's faces' drag per unit "
+           "area against the flat head's, read through the RFT), and the RFT twins (table S3): "
+           "the tapered one with its head drag at the paper's 0.3 and at the DEM's ratio, and "
+           "the uniform one.", "",
            "| tapered run | medium | f (Hz) | DEM force, tapered / flat (mN) | DEM ratio "
            "| smooth taper, DEM rod law | smooth taper, table S3 | paper "
-           "| DEM eta, tapered / uniform | RFT tapered, head drag 0.3 / DEM ratio "
-           "| RFT uniform |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+           "| DEM eta, tapered / uniform | faces factors, tapered / flat (ratio) "
+           "| RFT tapered, head drag 0.3 / DEM ratio | RFT uniform |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         rod = r["wedge_dem_rod"]
         rod = "-" if rod is None else f"{rod['ratio']:.2f} ({rod['frictionless']:.2f})"
@@ -720,6 +737,8 @@ def _head_drags(rows: list[dict]) -> list[str]:
                    f"{1e3 * r['tapered_n']:.0f} / {1e3 * r['uniform_n']:.0f} | "
                    f"{r['ratio']:.2f} | {rod} | {s3['ratio']:.2f} ({s3['frictionless']:.2f}) | "
                    f"{r['paper']:g} | {r['eta']:.3f} / {r['uniform_eta']:.3f} | "
+                   f"{_f(r['face_factor'])} / {_f(r['uniform_face_factor'])} "
+                   f"({_f(r['face_factor_ratio'], 2)}) | "
                    f"{r['rft_tapered_eta']:.3f} / {_f(r['rft_eta_at_ratio'])} | "
                    f"{r['rft_uniform_eta']:.3f} |")
     return out
