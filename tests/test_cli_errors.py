@@ -122,6 +122,10 @@ BAD_INVOCATIONS = [
     ("dem swim --bed-margin 0.5 --out {tmp}/ds", "margin must lie in [1, 4], got 0.5"),
     ("dem swim --bed-margin nan --out {tmp}/ds", "margin must lie in"),
     ("dem swim --mode paper --bed-margin 2 --out {tmp}/ds", "margin must be 1 in the paper mode"),
+    ("dem swim --body robot --smooth-taper --out {tmp}/ds",
+     "smooth_taper applies to the tapered sandfish only"),
+    ("dem swim --body sandfish --shape uniform --smooth-taper --out {tmp}/ds",
+     "smooth_taper applies to the tapered sandfish only"),
 ]
 
 

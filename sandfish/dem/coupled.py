@@ -1,12 +1,13 @@
 """A MuJoCo body swimming inside the DEM bed: the paper's numerical model (section 4.1, figure 3).
 
 The segments of the body (the box geoms ``segment_i`` of :mod:`sandfish.models`) are rigid
-intruders of the DEM (:class:`sandfish.dem.intruders.BoxBodies`), and so is a vertical
-cylinder at each joint (the "knuckle": radius the narrower segment's half width, height its
-height, both less :data:`KNUCKLE_INSET` grain radii, centred on the hinge axis, moving with
-the segment behind the joint; its radius no more than the joint's distance to the head's front
-face and to the tail's back face, less the same inset, so that the body ends where its end
-segments do: :func:`joint_distances_to_ends`). Without the
+intruders of the DEM (:class:`sandfish.dem.intruders.BoxBodies`; with ``smooth_taper`` the
+tapered sandfish's are wedges of the taper's own widths instead, :func:`taper_wedges`), and so
+is a vertical cylinder at each joint (the "knuckle": radius the narrower segment's half
+width, height its height, both less :data:`KNUCKLE_INSET` grain radii, centred on the hinge
+axis, moving with the segment behind the joint; its radius no more than the joint's distance
+to the head's front face and to the tail's back face, less the same inset, so that the body
+ends where its end segments do: :func:`joint_distances_to_ends`). Without the
 knuckles the wedge that opens between two boxes on the outer side of a bent joint fills with
 grains that are then crushed as the joint straightens (measured on the tiny robot bed: 2.2 mm
 overlaps, +-83 N between segments 0 and 1 after 0.125 s); the robot's lycra skin and the

@@ -35,11 +35,15 @@ same depth (:func:`sandfish.swim.simulate`), which split the RFT's overshoot int
 and, per segment, the DEM force against the RFT's in the same state (magnitude ratio, the
 angles of both from -v: :class:`sandfish.dem.swim_law.SwimLaw`). The :data:`CHECKS` are runs
 of a point with one thing changed (a step halved or doubled, the bed widened, the depth,
-another pour of the bed, the DEM step perturbed by 1e-6: the floor of one bed), committed in
+another pour of the bed, the DEM step perturbed by 1e-6: the floor of one bed; the tapered
+body's segments as wedges of a smooth taper instead of a staircase of boxes), committed in
 ``docs/dem/swim-checks/`` and reported beside their point's run (:func:`measure_checks`). Where a
 body has runs at two frequencies (the sandfish at 2 and 4 Hz, the robot's N = 7 at 0.5 and 1 Hz;
 its 2 Hz run asks more than its servos give and is left out), eta also comes from the slope of
 v_x / lambda against f, as the paper measured it (section 2, figure 5a: :func:`eta_slopes`).
+Where both sandfish heads ran in a medium at a frequency, the tapered head's drag is measured
+against the flat head's (:func:`head_drags`, :mod:`sandfish.dem.head_drag`), the smooth-taper
+checks' too.
 """
 
 from __future__ import annotations
