@@ -38,13 +38,14 @@ import numpy as np
 from sandfish.bench import Row
 from sandfish.bench.dem import CACHE
 from sandfish.dem.bed import load_bed
-from sandfish.dem.coupled import DemSwim, plan_bed
-from sandfish.dem.engine import DemSystem
-from sandfish.dem.intruders import CONTACTS_PER_GRAIN
+from sandfish.dem.coupled import Coupling, DemSwim, plan_bed, segment_geoms, taper_wedges
+from sandfish.dem.engine import Box, DemSystem
+from sandfish.dem.intruders import CONTACTS_PER_GRAIN, bodies_overlap_mask
 from sandfish.dem.neighbours import NeighbourList, rebuild_list
 from sandfish.scenario import Scenario
+from sandfish.swim import bare_body
 
-__all__ = ["coupling_cost", "coupling_cost_of", "run"]
+__all__ = ["coupling_cost", "coupling_cost_of", "wedge_cost", "run"]
 
 _SCENARIO = Scenario("robot", cycles=0.5, transient_cycles=0.0, samples_per_cycle=16,
                      frequency=1.0)
@@ -168,7 +169,43 @@ def coupling_cost_of(run: DemSwim, exchanges: int = 40, repeats: int = 3,
             **({"settled_grains": settled.n} if settled else {})}
 
 
+def wedge_cost(steps: int = 50, repeats: int = 3) -> dict:
+    """The tapered sandfish's body contacts as boxes against wedges (``smooth_taper``): the
+    straight body, at rest, in a cubic lattice of 3 mm glass grains 3.2 mm apart (those it
+    touches removed), ``steps`` DEM steps timed (best of ``repeats``, from the same state) with
+    the 50 segments as boxes and as wedges, knuckles in both, and with no body."""
+    scenario = Scenario("sandfish", "glass-3mm-lp", shape="tapered")
+    model = bare_body(scenario)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)  # qpos0: straight, head towards +x, centred on the origin
+    geoms = segment_geoms(model)
+    box = Box((-0.075, -0.02, -0.02), (0.075, 0.02, 0.02), walls=(True,) * 6)
+    axes = [np.arange(lo + 0.0018, hi - 0.0017, 0.0032)
+            for lo, hi in zip(box.lo, box.hi, strict=True)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    rad = np.full(len(grid), 0.0015)
+    times, grains = {}, {}
+    for name, wedges in (("boxes", None), ("wedges", taper_wedges(scenario, model, geoms)),
+                         ("none", None)):
+        system = DemSystem("glass-3mm", grid, rad, box)
+        coupling = Coupling(model, data, system, geoms, np.zeros(3), steps, 1, wedges=wedges)
+        if name != "none":
+            coupling.place_bodies()
+            system.remove_particles(bodies_overlap_mask(system.pos, system.rad,
+                                                        system.bodies))
+        system.step(1)  # compiled, list built
+        best = np.inf
+        for _ in range(repeats):
+            trial = copy.deepcopy(system)
+            t0 = time.perf_counter()
+            trial.step(steps)
+            best = min(best, time.perf_counter() - t0)
+        times[name], grains[name] = best, system.n
+    return {"seconds": times, "grains": grains, "steps": steps}
+
+
 def run(quick: bool) -> list[Row]:
+    w = wedge_cost(steps=20 if quick else 50, repeats=2 if quick else 3)
     c = coupling_cost(exchanges=20 if quick else 40, repeats=2 if quick else 3)
     n, steps = c["grains"], c["dem_steps"]
     note = (f"tiny robot bed, {n} grains, {c['bodies']} boxes and knuckles, {steps} DEM steps "
@@ -222,4 +259,13 @@ def run(quick: bool) -> list[Row]:
         Row("dem_swim", "memory: body-contact buffers while a step runs", c["bytes_scratch"] / n,
             "bytes per grain", f"allocated per bodies_forces call; {c['candidates']} grains "
             "inside the boxes' bounding box"),
+        *(Row("dem_swim", f"tapered sandfish at rest, segments as {name}",
+              w["grains"][name] * w["steps"] / w["seconds"][name], "grain-steps/s",
+              f"{w['grains'][name]} grains on a lattice, {w['steps']} steps, 1 thread")
+          for name in ("boxes", "wedges")),
+        Row("dem_swim", "smooth taper's cost: wedges / boxes, per step",
+            w["seconds"]["wedges"] / w["seconds"]["boxes"], "x",
+            "the same body and lattice (sandfish dem swim --smooth-taper)"),
+        Row("dem_swim", "of a step, the body's contacts: boxes / no body",
+            w["seconds"]["boxes"] / w["seconds"]["none"], "x", "the same lattice, no body"),
     ]
