@@ -3,13 +3,15 @@ whose segment records table S3's RFT force wrote (tests/test_dem_swim_law.py): t
 must swim as that law does, held out or not, and the paper's numbers come from the targets."""
 
 import json
+import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 from test_dem_swim_law import records_of_states
 
 from sandfish.dem.fit import load_medium
-from sandfish.dem.head_drag import head_drag_ratio
+from sandfish.dem.head_drag import head_drag_ratio, wedge_drag_ratio
 from sandfish.dem.swim_law import body_scaled, face_corrected
 from sandfish.experiments import dem_swim_report as report_module
 from sandfish.experiments.dem_swim_report import (
@@ -26,6 +28,8 @@ from sandfish.experiments.dem_swim_report import (
 )
 from sandfish.swim import simulate
 from sandfish.targets import target
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _fake_run(folder, point, depth, v_over_lambda, seed):
@@ -166,6 +170,9 @@ def test_the_head_drag_pairs_the_two_heads_of_one_medium_and_frequency(tmp_path,
     # the table runs' faces' factors are taken as fitted, not fitted again
     assert (row["face_factor"], row["uniform_face_factor"], row["face_factor_ratio"]) == (
         0.2, 0.4, 0.5)
+    # the flat head's factor carried to the staircase as it is, and swum there
+    assert row["face_factor_from_flat_head"] == 0.4 and row["eta_from_flat_head"] == 0.123
+    assert swum[-2].head_drag == 0.4 and swum[-2].shape == "tapered"
     # a smooth-taper check of the tapered run: a row of its own against the same flat head
     check = next(c for c in report_module.CHECKS
                  if c.smooth_taper and c.base == "sandfish-tapered-lp-4hz")
@@ -178,6 +185,19 @@ def test_the_head_drag_pairs_the_two_heads_of_one_medium_and_frequency(tmp_path,
                       face_factors={"sandfish-tapered-lp-4hz": 0.2,
                                     "sandfish-uniform-lp-4hz": 0.4})
     assert rows[1]["face_factor"] == 0.3 and rows[1]["face_factor_ratio"] == 0.3 / 0.4
+    # a smooth taper needs the DEM rod law's wedge to carry the flat head's factor: none here
+    assert rows[1]["eta_from_flat_head"] is None
+    rod_law = tmp_path / "docs" / "dem" / "user-lp-medium.json"
+    rod_law.parent.mkdir(parents=True)
+    shutil.copyfile(ROOT / "docs" / "dem" / "user-lp-medium.json", rod_law)
+    rows = head_drags(runs, root=tmp_path, checks_dir=tmp_path / "checks",
+                      face_factors={"sandfish-tapered-lp-4hz": 0.2,
+                                    "sandfish-uniform-lp-4hz": 0.4})
+    wedge = wedge_drag_ratio(load_medium(rod_law))["ratio"]
+    assert rows[0]["wedge_dem_rod"]["ratio"] == rows[1]["wedge_dem_rod"]["ratio"] == wedge
+    assert rows[0]["face_factor_from_flat_head"] == 0.4  # the staircase: as it is
+    assert rows[1]["face_factor_from_flat_head"] == pytest.approx(0.4 * wedge, rel=1e-15)
+    assert swum[-2].head_drag == pytest.approx(0.4 * wedge, rel=1e-15)
     assert [(r["tapered"], r["uniform"], r["smooth_taper"], r["eta"]) for r in rows] == [
         ("sandfish-tapered-lp-4hz", "sandfish-uniform-lp-4hz", False, 0.5),
         (check.name, "sandfish-uniform-lp-4hz", True, 0.52)]

@@ -659,11 +659,21 @@ def head_drags(runs: list[tuple], root: Path | str = ".", checks_dir: Path | str
             and (Path(root) / dem_rod).is_file() else None)
         factor, flat_factor = (faces(name, sc, result["eta"]),
                                faces(flat_name, flat_sc, flat_result["eta"]))
+        smooth = bool(result.get("smooth_taper", False))
+        # the flat head's faces' factor carried over to this taper, held out: as it is on the
+        # staircase (each shoulder a face across the axis), times the DEM rod law's smooth
+        # taper on the smooth one (the laws of inclined faces, as sandfish.dem.head_drag)
+        carried = eta_carried = None
+        if flat_factor is not None and (rod_wedge is not None or not smooth):
+            carried = flat_factor * (rod_wedge["ratio"] if smooth else 1.0)
+            corrected = face_corrected(sc, carried)
+            eta_carried = _swim_eta(corrected, corrected.medium)
         rows.append({"medium": sc.medium_name, "frequency": sc.frequency, "tapered": name,
                      "face_factor": factor, "uniform_face_factor": flat_factor,
                      "face_factor_ratio": (factor / flat_factor if factor is not None
                                            and flat_factor else None),
-                     "smooth_taper": bool(result.get("smooth_taper", False)),
+                     "face_factor_from_flat_head": carried, "eta_from_flat_head": eta_carried,
+                     "smooth_taper": smooth,
                      "uniform": flat_name, **measured, "eta": result["eta"],
                      "uniform_eta": flat_result["eta"],
                      "wedge_table_s3": wedge_drag_ratio(sc.medium),
@@ -710,6 +720,13 @@ def _across_heads(entries: list[dict]) -> list[str]:
                 for row in rows) + "."]
 
 
+def _carried(row: dict) -> str:
+    eta = row.get("eta_from_flat_head")
+    if eta is None:
+        return "-"
+    return f"{eta:.3f} ({100 * (eta / row['eta'] - 1.0):+.1f} %)"
+
+
 def _head_drags(rows: list[dict]) -> list[str]:
     if not rows:
         return []
@@ -724,14 +741,18 @@ def _head_drags(rows: list[dict]) -> list[str]:
            "taper's half angle of 21.8 deg; in brackets the normal stresses only), the paper's "
            "30 per cent (section 4.1), both DEM etas, the faces' factors that swim them (the "
            "sides halved: `face_corrected`; their ratio is the taper's faces' drag per unit "
-           "area against the flat head's, read through the RFT), and the RFT twins (table S3): "
+           "area against the flat head's, read through the RFT), the eta the flat head's "
+           "factor predicts for the tapered body, held out (times 1 on the staircase, whose "
+           "shoulders are faces across the axis; times the DEM rod law's smooth taper on the "
+           "smooth one), and the RFT twins (table S3): "
            "the tapered one with its head drag at the paper's 0.3 and at the DEM's ratio, and "
            "the uniform one.", "",
            "| tapered run | medium | f (Hz) | DEM force, tapered / flat (mN) | DEM ratio "
            "| smooth taper, DEM rod law | smooth taper, table S3 | paper "
            "| DEM eta, tapered / uniform | faces factors, tapered / flat (ratio) "
+           "| eta from the flat head's factor (error) "
            "| RFT tapered, head drag 0.3 / DEM ratio | RFT uniform |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         rod = r["wedge_dem_rod"]
         rod = "-" if rod is None else f"{rod['ratio']:.2f} ({rod['frictionless']:.2f})"
@@ -742,7 +763,7 @@ def _head_drags(rows: list[dict]) -> list[str]:
                    f"{r['ratio']:.2f} | {rod} | {s3['ratio']:.2f} ({s3['frictionless']:.2f}) | "
                    f"{r['paper']:g} | {r['eta']:.3f} / {r['uniform_eta']:.3f} | "
                    f"{_f(r['face_factor'])} / {_f(r['uniform_face_factor'])} "
-                   f"({_f(r['face_factor_ratio'], 2)}) | "
+                   f"({_f(r['face_factor_ratio'], 2)}) | {_carried(r)} | "
                    f"{r['rft_tapered_eta']:.3f} / {_f(r['rft_eta_at_ratio'])} | "
                    f"{r['rft_uniform_eta']:.3f} |")
     return out
