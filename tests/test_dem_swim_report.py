@@ -25,6 +25,7 @@ from sandfish.experiments.dem_swim_report import (
     markdown,
     measure,
     paper_target,
+    smooth_taper_slopes,
 )
 from sandfish.swim import simulate
 from sandfish.targets import target
@@ -202,6 +203,20 @@ def test_the_head_drag_pairs_the_two_heads_of_one_medium_and_frequency(tmp_path,
         ("sandfish-tapered-lp-4hz", "sandfish-uniform-lp-4hz", False, 0.5),
         (check.name, "sandfish-uniform-lp-4hz", True, 0.52)]
     assert rows[1]["ratio"] == row["ratio"]  # the same records (seed 5) here
+
+
+def test_the_smooth_taper_checks_have_their_slope_per_medium(tmp_path):
+    points = {p.name: p for p in POINTS}
+    checks = {c.base: c for c in report_module.CHECKS if c.smooth_taper}
+    # v_x / lambda = 0.6 f - 0.1 (1/s) in LP at 2 and 4 Hz; one CP run: no slope there
+    for base, v_over_lambda in (("sandfish-tapered-lp-2hz", 1.1),
+                                ("sandfish-tapered-lp-4hz", 2.3),
+                                ("sandfish-tapered-cp-4hz", 2.0)):
+        _fake_run(tmp_path / checks[base].name, points[base], 0.03, v_over_lambda, 0)
+    (slope,) = smooth_taper_slopes(tmp_path)
+    assert slope["medium"] == "glass-3mm-lp" and slope["frequencies"] == [2.0, 4.0]
+    assert slope["eta_slope"] == pytest.approx(0.6, rel=1e-12)
+    assert smooth_taper_slopes(tmp_path / "none") == []
 
 
 def _entry(name, body, shape, n_segments, frequency, v_over_lambda, rft_eta):

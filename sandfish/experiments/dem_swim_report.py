@@ -79,7 +79,8 @@ from sandfish.targets import Target, target
 __all__ = ["POINTS", "CHECKS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_CHECKS", "SWIM_SUMMARY",
            "SWIM_LAW_MEDIUM", "SIDES_FACTOR_MEDIUM", "FACE_FACTOR_MEDIUM", "Point", "Check",
            "paper_target", "run_point", "open_run", "measure", "measure_checks", "eta_slopes",
-           "markdown", "load_report", "across_heads", "head_drags", "summary_runs", "main"]
+           "markdown", "load_report", "across_heads", "head_drags", "smooth_taper_slopes",
+           "summary_runs", "main"]
 
 #: Relative to the repository root.
 SWIM_RUNS = Path("docs") / "dem" / "swim-runs"
@@ -604,6 +605,7 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
     checked = {row["name"] for row in checks}
     return {"runs": entries, "eta_slope": eta_slopes(entries),
             "head_drag": head_drags(runs, root, checks_dir, face_factors),
+            "smooth_taper_slope": smooth_taper_slopes(checks_dir),
             "not_run": [p.name for p in POINTS if p.name not in done],
             "checks": checks, "over_beds": over_beds(checks, entries),
             # a check is not run unless its run is there, or the table's run is its run
@@ -686,6 +688,22 @@ def head_drags(runs: list[tuple], root: Path | str = ".", checks_dir: Path | str
                                                    sc.medium)
                      if 0.0 <= measured["ratio"] <= 10.0 else None})
     return rows
+
+
+def smooth_taper_slopes(checks_dir: Path | str = SWIM_CHECKS) -> list[dict]:
+    """:func:`eta_slopes` of the finished smooth-taper checks in ``checks_dir`` (per medium,
+    over their frequencies), as the table's runs have theirs."""
+    rows = []
+    for check in CHECKS:
+        path = Path(checks_dir) / check.name / "result.json"
+        if check.smooth_taper and path.is_file():
+            result = json.loads(path.read_text())
+            if result.get("complete", True):
+                rows.append({"name": check.name, **{key: result[key] for key in (
+                    "body", "shape", "medium", "n_segments", "a_over_lambda", "frequency",
+                    "v_x", "lambda", "rft_eta")},
+                    "limits_exceeded": result.get("limits_exceeded", [])})
+    return eta_slopes(rows)
 
 
 def across_heads(entries: list[dict]) -> list[dict]:
@@ -887,6 +905,12 @@ def markdown(report: dict | None) -> list[str]:
                    f"{s['eta_slope']:.3f} (the RFT twins' slope {s['rft_eta_slope']:.3f}"
                    f"{paper}{left}).")
     out += _head_drags(report.get("head_drag", []))
+    for sl in report.get("smooth_taper_slope", []):
+        out.append("")
+        out.append(f"Slope of v_x / lambda against f (the smooth-taper checks, {sl['medium']}, "
+                   f"{', '.join(f'{f:g}' for f in sl['frequencies'])} Hz): eta = "
+                   f"{sl['eta_slope']:.3f} (the RFT twins' {sl['rft_eta_slope']:.3f}; the "
+                   f"paper's tapered sandfish in LP {target('sim.eta_tapered').quote()}).")
     beyond = [e for e in report["runs"] if e.get("limits_exceeded")]
     if beyond:
         out += ["", "Gaits beyond the servos (`sandfish.scenario.gait_limits_exceeded`; the RFT "
