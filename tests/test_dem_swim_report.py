@@ -328,6 +328,21 @@ def test_a_check_is_reported_against_its_own_run(tmp_path):
     assert rows[halved.against]["what"] == by_name_of(halved.against).what  # another seed
     assert row["name"] == check.name and row["bed_margin"] == 1.0
     assert row["eta_change"] == pytest.approx(0.49 / 0.5 - 1.0)
+    # in the run's own pour (as many grains poured, the same packing), another body shape
+    # removes other grains at its insertion: not another pour; another packing is
+    smooth = next(c for c in CHECKS if c.smooth_taper)
+    pour = {"bed_volume_fraction": 0.61022}
+    shutil.rmtree(tmp_path / "runs" / smooth.base, ignore_errors=True)
+    result(tmp_path / "runs" / smooth.base, grains=1000, grains_removed=20, **pour)
+    result(tmp_path / "checks" / smooth.name, grains=1005, grains_removed=15, **pour)
+    rows = {r["name"]: r for r in measure_checks(tmp_path / "checks", tmp_path / "runs")}
+    assert rows[smooth.name]["what"] == smooth.what
+    shutil.rmtree(tmp_path / "checks" / smooth.name)
+    result(tmp_path / "checks" / smooth.name, grains=1005, grains_removed=15,
+           bed_volume_fraction=0.61095)
+    rows = {r["name"]: r for r in measure_checks(tmp_path / "checks", tmp_path / "runs")}
+    assert rows[smooth.name]["what"].endswith("(1,005 grains against 1,000): the spread of "
+                                              "beds is in the change")
     assert row["base_grains"] == 1000 and row["rft_eta_change"] == 0.0
 
 

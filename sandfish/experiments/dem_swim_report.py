@@ -360,7 +360,10 @@ def measure_checks(checks_dir: Path | str = SWIM_CHECKS,
             continue
         against = None if base_path == table_run else by_name[check.against]
         base_bed = (0, 1.0, None, "user") if against is None else _bed_of(against)
-        poured = [r["grains"] + r.get("grains_removed", 0) for r in (run, base)]
+        # another pour of the same plan: another count poured, or another packing measured
+        # (a pour's packing is its own to the digit; the grains a body removes are its shape's)
+        poured = [(r["grains"] + r.get("grains_removed", 0), r.get("bed_volume_fraction"))
+                  for r in (run, base)]
         if poured[0] != poured[1] and _bed_of(check) == base_bed:
             # meant for the same bed, but run in another pour of it (such as a bed planned
             # before its box was rounded to the micrometre, sandfish.dem.coupled.BED_DECIMALS)
