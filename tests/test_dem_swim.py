@@ -578,7 +578,12 @@ def test_swim_summary_collects_complete_runs_only(tmp_path):
     a, b = run("n15", n_segments=15), run("n7")  # written before `shape` was recorded
     records = collect([a, b])
     assert [r["n_segments"] for r in records] == [7, 15]
-    assert set(records[0]) == set(SUMMARY_KEYS) and records[0]["shape"] == "box"
+    assert set(records[0]) == {*SUMMARY_KEYS, "smooth_taper"} and records[0]["shape"] == "box"
+    assert records[0]["smooth_taper"] is False  # written before it was recorded
+    smooth, boxes = (run(name, body="sandfish", shape="tapered", n_segments=50,
+                         medium="glass-3mm-lp", frequency=4.0, smooth_taper=flag)
+                     for name, flag in (("smooth", True), ("boxes", False)))
+    assert [r["smooth_taper"] for r in collect([smooth, boxes])] == [False, True]
     c = run("half", complete=False, samples=30)
     with pytest.raises(ValueError, match="not complete"):
         collect([a, c])

@@ -467,10 +467,14 @@ def test_the_summary_holds_the_table_and_the_runs_in_the_papers_container(tmp_pa
     from sandfish.experiments.dem_swim_report import CHECKS, summary_runs
 
     paper = next(c for c in CHECKS if c.mode == "paper")
-    user = next(c for c in CHECKS if c.mode == "user")
+    user = next(c for c in CHECKS if c.mode == "user" and not c.smooth_taper)
+    smooth = next(c for c in CHECKS if c.smooth_taper)
     for folder in (tmp_path / "runs" / "b", tmp_path / "runs" / "a",
-                   tmp_path / "checks" / paper.name, tmp_path / "checks" / user.name):
+                   tmp_path / "checks" / paper.name, tmp_path / "checks" / user.name,
+                   tmp_path / "checks" / smooth.name):
         folder.mkdir(parents=True)
         (folder / "result.json").write_text("{}")
+    # (the checks in CHECKS' order: the smooth taper's come before the paper's container)
     assert summary_runs(tmp_path / "runs", tmp_path / "checks") == [
-        tmp_path / "runs" / "a", tmp_path / "runs" / "b", tmp_path / "checks" / paper.name]
+        tmp_path / "runs" / "a", tmp_path / "runs" / "b", tmp_path / "checks" / smooth.name,
+        tmp_path / "checks" / paper.name]

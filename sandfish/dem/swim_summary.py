@@ -3,8 +3,10 @@
 Each run folder is one ``sandfish dem swim --out DIR`` (its ``result.json``); the summary is a
 list of records with ``body``, ``shape``, ``medium``, ``n_segments``, ``a_over_lambda``,
 ``frequency``, ``mode``, ``eta``, ``rft_eta``, ``grains``, ``wall_time_s`` (and the run's
-``depth``, ``samples``, ``momentum_residual``), sorted by body, shape, medium, N, frequency
-and mode. Only complete runs are taken (``complete`` true in their result)::
+``depth``, ``samples``, ``momentum_residual``, and ``smooth_taper``: whether the tapered
+sandfish's segments were wedges of a smooth taper in the DEM, false for results written before
+it was recorded), sorted by body, shape, medium, N, frequency, mode and smooth taper. Only
+complete runs are taken (``complete`` true in their result)::
 
     python -m sandfish.dem.swim_summary RUN_DIR [RUN_DIR ...] --out docs/dem/swim-summary.json
 """
@@ -46,14 +48,16 @@ def record(run_dir: str | os.PathLike) -> dict:
     missing = [k for k in SUMMARY_KEYS if k not in result]
     if missing:
         raise ValueError(f"{path}: result lacks {', '.join(missing)}")
-    return {k: result[k] for k in SUMMARY_KEYS}
+    return {**{k: result[k] for k in SUMMARY_KEYS},
+            "smooth_taper": bool(result.get("smooth_taper", False))}
 
 
 def collect(run_dirs: Sequence[str | os.PathLike]) -> list[dict]:
     """The records of ``run_dirs``, sorted (module docstring)."""
     records = [record(d) for d in run_dirs]
     return sorted(records, key=lambda r: (r["body"], str(r["shape"]), r["medium"],
-                                          r["n_segments"], r["frequency"], r["mode"]))
+                                          r["n_segments"], r["frequency"], r["mode"],
+                                          r["smooth_taper"]))
 
 
 def main(argv=None) -> int:

@@ -987,10 +987,11 @@ def markdown(report: dict | None) -> list[str]:
 def summary_runs(runs_dir: Path | str = SWIM_RUNS,
                  checks_dir: Path | str = SWIM_CHECKS) -> list[Path]:
     """The run folders of ``docs/dem/swim-summary.json``: the table's (``runs_dir``) and the
-    checks that ran a point in another mode than the table's ``user`` (the paper's container,
-    in ``checks_dir``)."""
+    checks that ran a point in another mode than the table's ``user`` (the paper's container)
+    or with the smooth taper (in ``checks_dir``)."""
     table = sorted(p.parent for p in Path(runs_dir).glob("*/result.json"))
-    other_modes = [Path(checks_dir) / c.name for c in CHECKS if c.mode != "user"
+    other_modes = [Path(checks_dir) / c.name for c in CHECKS
+                   if (c.mode != "user" or c.smooth_taper)
                    and (Path(checks_dir) / c.name / "result.json").is_file()]
     return table + other_modes
 
