@@ -302,6 +302,24 @@ def test_determinism_and_resume(robot_bed, tmp_path):
 
 
 @pytest.mark.slow
+def test_a_smooth_taper_swims_as_wedges_and_is_part_of_the_setup(tmp_path):
+    # the tapered sandfish in its tiny bed, one sample with the smooth taper: its DEM bodies
+    # are wedges, a run of the staircase refuses its checkpoint, and it resumes as itself
+    sc = Scenario("sandfish", "glass-3mm-lp", shape="tapered", frequency=4.0, cycles=0.5,
+                  transient_cycles=0.0, samples_per_cycle=16)
+    d = tmp_path / "smooth"
+    run = DemSwim(sc, "tiny", out=d, smooth_taper=True)
+    assert np.all(run.system.bodies.shape[:50] == SHAPE_WEDGE)
+    run.run(stop_after=1)
+    assert run.coupling.momentum_residual < 1e-12
+    with pytest.raises(ValueError, match="another setup"):
+        DemSwim(sc, "tiny", out=d)
+    again = DemSwim(sc, "tiny", out=d, smooth_taper=True)
+    assert again.sample == 1 and np.all(again.system.bodies.shape[:50] == SHAPE_WEDGE)
+    np.testing.assert_array_equal(again.system.bodies.half_extents[:50, 3], run.coupling.taper[:50])
+
+
+@pytest.mark.slow
 def test_grain_friction_acts_from_the_insertion_and_is_part_of_the_setup(robot_bed, tmp_path):
     sc = ROBOT.replace(samples_per_cycle=64)
     plain = DemSwim(sc, "tiny", out=_run_dir(tmp_path, robot_bed, "plain"))
