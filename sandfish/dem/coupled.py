@@ -291,9 +291,8 @@ def taper_wedges(scenario: Scenario, model, geoms) -> np.ndarray:
                          f"{scenario.body!r} of shape {scenario.shape!r}")
     from sandfish.models.sandfish import tapered_width
 
-    lengths = np.asarray(scenario.spec.segment_lengths, dtype=float)
-    edges = np.concatenate([[0.0], np.cumsum(lengths)]) / lengths.sum()
-    widths = tapered_width(edges, float(np.max(scenario.spec.segment_widths)))
+    ends = np.asarray(scenario.spec.segment_ends, dtype=float)
+    widths = tapered_width(ends / ends[-1], float(np.max(scenario.spec.segment_widths)))
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)  # qpos0: the straight body
     snout_ward = data.geom_xpos[geoms[0]] - data.geom_xpos[geoms[-1]]

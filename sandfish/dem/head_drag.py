@@ -54,8 +54,8 @@ def taper_half_angle() -> float:
 
 def _segment_fronts(scenario: Scenario) -> np.ndarray:
     """Arc fraction from the snout of each segment's front end (its face towards the snout)."""
-    lengths = np.asarray(scenario.spec.segment_lengths, dtype=float)
-    return np.concatenate([[0.0], np.cumsum(lengths)[:-1]]) / lengths.sum()
+    ends = np.asarray(scenario.spec.segment_ends, dtype=float)
+    return ends[:-1] / ends[-1]
 
 
 def region_force_x(records: dict, scenario: Scenario, lo: float, hi: float,
