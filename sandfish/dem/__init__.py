@@ -7,15 +7,18 @@ grains from first principles.
 
 Modules: the numba kernels ``neighbours`` (cell lists, half Verlet lists), ``contact`` (eq. 3.6
 at one contact, :class:`~sandfish.dem.contact.ContactLaw`), ``forces`` (grain-grain and wall
-forces), ``intruders`` (rod contacts; the boxes of a coupled body), ``integrate`` (velocity
-Verlet, the step loop), ``energy`` (elastic energy, overlaps) and their structures ``state``;
+forces), ``intruders`` (rod contacts; the boxes, wedges and cylinders of a coupled body),
+``integrate`` (velocity Verlet, the step loop), ``energy`` (elastic energy, overlaps) and their
+structures ``state``;
 ``engine`` (:class:`DemSystem`, :class:`Box`, :class:`Intruder`, checkpoints), ``presets``
 (table S1 grains + DEM numerics), ``collide`` (table S1 restitution experiment), ``bed``
 (pouring, volume fraction), ``rod_drag`` (drag protocol, CSV), ``fit`` (eq. 20 refit, Medium
 JSON), ``plate_intrusion`` (a plate pushed down and dragged: zeta of 3D RFT), ``liggghts``
 (decks for LIGGGHTS, read-back), ``reproduce`` (the DEM part of REPRODUCTION.md), ``coupled``
 (a MuJoCo body swimming inside a bed, section 4.1: its segments as intruders, the exchange
-loop, tiny/user/paper beds; imported on its own, it pulls in MuJoCo).
+loop, tiny/user/paper beds; imported on its own, it pulls in MuJoCo), ``swim_law`` and
+``head_drag`` (what a swim's segment records say of the RFT's law and of the head's drag),
+``swim_summary`` (the runs' summary file).
 """
 
 import numba as _numba
