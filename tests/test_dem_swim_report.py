@@ -175,8 +175,8 @@ def test_the_head_drag_pairs_the_two_heads_of_one_medium_and_frequency(tmp_path,
     assert row["face_factor_from_flat_head"] == 0.4 and row["eta_from_flat_head"] == 0.123
     assert swum[-2].head_drag == 0.4 and swum[-2].shape == "tapered"
     # a smooth-taper check of the tapered run: a row of its own against the same flat head
-    check = next(c for c in report_module.CHECKS
-                 if c.smooth_taper and c.base == "sandfish-tapered-lp-4hz")
+    check = next(c for c in report_module.SMOOTH_TAPER_CHECKS
+                 if c.base == "sandfish-tapered-lp-4hz")
     _fake_run(tmp_path / "checks" / check.name, points[check.base], 0.03, 0.4, 5)
     result_path = tmp_path / "checks" / check.name / "result.json"
     result_path.write_text(json.dumps({**json.loads(result_path.read_text()),
@@ -207,7 +207,7 @@ def test_the_head_drag_pairs_the_two_heads_of_one_medium_and_frequency(tmp_path,
 
 def test_the_smooth_taper_checks_have_their_slope_per_medium(tmp_path):
     points = {p.name: p for p in POINTS}
-    checks = {c.base: c for c in report_module.CHECKS if c.smooth_taper}
+    checks = {c.base: c for c in report_module.SMOOTH_TAPER_CHECKS}
     # v_x / lambda = 0.6 f - 0.1 (1/s) in LP at 2 and 4 Hz; one CP run: no slope there
     for base, v_over_lambda in (("sandfish-tapered-lp-2hz", 1.1),
                                 ("sandfish-tapered-lp-4hz", 2.3),
@@ -468,7 +468,7 @@ def test_the_summary_holds_the_table_and_the_runs_in_the_papers_container(tmp_pa
 
     paper = next(c for c in CHECKS if c.mode == "paper")
     user = next(c for c in CHECKS if c.mode == "user" and not c.smooth_taper)
-    smooth = next(c for c in CHECKS if c.smooth_taper)
+    smooth = report_module.SMOOTH_TAPER_CHECKS[0]
     for folder in (tmp_path / "runs" / "b", tmp_path / "runs" / "a",
                    tmp_path / "checks" / paper.name, tmp_path / "checks" / user.name,
                    tmp_path / "checks" / smooth.name):

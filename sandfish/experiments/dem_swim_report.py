@@ -76,11 +76,11 @@ from sandfish.media import medium_from_dict
 from sandfish.scenario import Scenario
 from sandfish.targets import Target, target
 
-__all__ = ["POINTS", "CHECKS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_CHECKS", "SWIM_SUMMARY",
-           "SWIM_LAW_MEDIUM", "SIDES_FACTOR_MEDIUM", "FACE_FACTOR_MEDIUM", "Point", "Check",
-           "paper_target", "run_point", "open_run", "measure", "measure_checks", "eta_slopes",
-           "markdown", "load_report", "across_heads", "head_drags", "smooth_taper_slopes",
-           "summary_runs", "main"]
+__all__ = ["POINTS", "CHECKS", "SMOOTH_TAPER_CHECKS", "SWIM_REPORT", "SWIM_RUNS", "SWIM_CHECKS",
+           "SWIM_SUMMARY", "SWIM_LAW_MEDIUM", "SIDES_FACTOR_MEDIUM", "FACE_FACTOR_MEDIUM",
+           "Point", "Check", "paper_target", "run_point", "open_run", "measure",
+           "measure_checks", "eta_slopes", "markdown", "load_report", "across_heads",
+           "head_drags", "smooth_taper_slopes", "summary_runs", "main"]
 
 #: Relative to the repository root.
 SWIM_RUNS = Path("docs") / "dem" / "swim-runs"
@@ -253,6 +253,13 @@ CHECKS: tuple[Check, ...] = (
             "box of its mean width", smooth_taper=True)
       for base in ("sandfish-tapered-lp-4hz", "sandfish-tapered-cp-4hz",
                    "sandfish-tapered-lp-2hz", "sandfish-tapered-cp-2hz")),
+    # the smooth taper's coupling: its exchange and its MuJoCo step halved, in its bed
+    Check("sandfish-tapered-lp-4hz-smooth-taper-exchange-half", "sandfish-tapered-lp-4hz",
+          "the taper smooth, exchange interval halved (2 DEM steps)", exchange_steps=2,
+          smooth_taper=True, against="sandfish-tapered-lp-4hz-smooth-taper"),
+    Check("sandfish-tapered-lp-4hz-smooth-taper-mujoco-half", "sandfish-tapered-lp-4hz",
+          "the taper smooth, MuJoCo step halved (2e-5 s)", mujoco_dt=2e-5, smooth_taper=True,
+          against="sandfish-tapered-lp-4hz-smooth-taper"),
     # the paper's container (section 3, table S1: sandfish.dem.coupled's paper mode) instead of
     # the user bed, at the defaults
     Check("sandfish-tapered-lp-4hz-paper", "sandfish-tapered-lp-4hz",
@@ -282,6 +289,11 @@ CHECKS: tuple[Check, ...] = (
           "MuJoCo step 1e-4 s", mujoco_dt=1e-4, exchange_steps=10,
           dem_dt=2e-5 * (1 - 1e-6), against=_EX10_1E4),
 )
+
+#: the table's tapered points with the smooth taper, nothing else changed: the head-drag rows,
+#: the smooth taper's slopes and the summary take these (not their coupling's checks)
+SMOOTH_TAPER_CHECKS: tuple[Check, ...] = tuple(
+    c for c in CHECKS if c.smooth_taper and c.against is None)
 
 
 def paper_target(body: str, shape: str | None, medium: str, n_segments: int) -> Target | None:
@@ -645,7 +657,7 @@ def head_drags(runs: list[tuple], root: Path | str = ".", checks_dir: Path | str
     tapered = [value for key, value in sorted(by_key.items()) if key[2] == "tapered"]
     for check in CHECKS:
         folder = Path(checks_dir) / check.name
-        if check.smooth_taper and (folder / "result.json").is_file():
+        if check in SMOOTH_TAPER_CHECKS and (folder / "result.json").is_file():
             _, result, records, _ = _load_run(folder)
             if result.get("complete", True):
                 sc = check.scenario().replace(depth=result["depth"])
@@ -699,7 +711,7 @@ def smooth_taper_slopes(checks_dir: Path | str = SWIM_CHECKS) -> list[dict]:
     rows = []
     for check in CHECKS:
         path = Path(checks_dir) / check.name / "result.json"
-        if check.smooth_taper and path.is_file():
+        if check in SMOOTH_TAPER_CHECKS and path.is_file():
             result = json.loads(path.read_text())
             if result.get("complete", True):
                 rows.append({"name": check.name, **{key: result[key] for key in (
@@ -991,7 +1003,7 @@ def summary_runs(runs_dir: Path | str = SWIM_RUNS,
     or with the smooth taper (in ``checks_dir``)."""
     table = sorted(p.parent for p in Path(runs_dir).glob("*/result.json"))
     other_modes = [Path(checks_dir) / c.name for c in CHECKS
-                   if (c.mode != "user" or c.smooth_taper)
+                   if (c.mode != "user" or c in SMOOTH_TAPER_CHECKS)
                    and (Path(checks_dir) / c.name / "result.json").is_file()]
     return table + other_modes
 
