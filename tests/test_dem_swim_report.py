@@ -395,7 +395,9 @@ def test_the_halving_over_beds_pairs_each_bed_with_its_own_run():
               row(f"{lp4}-seed-3-exchange-half", f"{lp4}-seed-3", 0.50, 0.52, 996, 995),
               # quartered, and the DEM step perturbed: not halvings at the defaults
               row(f"{lp4}-exchange-quarter", lp4, 0.45, 0.50),
-              row(f"{lp4}-exchange-half-dem-dt-perturbed", f"{lp4}-exchange-half", 0.6, 0.49)]
+              row(f"{lp4}-exchange-half-dem-dt-perturbed", f"{lp4}-exchange-half", 0.6, 0.49),
+              # the smooth taper's halving: another body, not one of the staircase's beds
+              row(f"{lp4}-smooth-taper-exchange-half", f"{lp4}-smooth-taper", 0.585, 0.597)]
     beds = over_beds(checks, runs)
     assert beds["halved"] == [f"{lp4}-exchange-half", f"{lp4}-seed-2-exchange-half"]
     changes = [0.49 / 0.50 - 1, 0.492 / 0.48 - 1]

@@ -420,14 +420,15 @@ def _rod_law_twins(check: Check, run: dict, root) -> dict:
 def over_beds(checks: list[dict], runs: list[dict]) -> dict | None:
     """What the beds poured from other seeds say, from the rows of :func:`measure_checks` and
     the table's runs: the exchange halved (2 DEM steps, the rest of the coupling at its
-    defaults), each against the run at the defaults in its own bed (same grains), as the mean
+    defaults, the body the table's), each against the run at the defaults in its own bed (same
+    grains), as the mean
     change and its standard error over the beds; and the spread of eta at the defaults over
     those beds. None without two such halvings."""
     by_name = {c.name: c for c in CHECKS}
     halved = [row for row in checks if (
         (c := by_name[row["name"]]).exchange_steps == 2 and c.dem_dt is None
         and c.mujoco_dt is None and c.depth is None and c.bed_margin == 1.0
-        and c.grain_friction is None
+        and c.grain_friction is None and not c.smooth_taper  # (the staircase's beds)
         and row["grains"] == row["base_grains"])]
     if len(halved) < 2:
         return None
