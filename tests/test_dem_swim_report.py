@@ -12,6 +12,7 @@ from test_dem_swim_law import records_of_states
 
 from sandfish.dem.fit import load_medium
 from sandfish.dem.head_drag import head_drag_ratio, wedge_drag_ratio
+from sandfish.dem.medium_transfer import carried
 from sandfish.dem.swim_law import body_scaled, face_corrected
 from sandfish.experiments import dem_swim_report as report_module
 from sandfish.experiments.dem_swim_report import (
@@ -88,6 +89,7 @@ def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
     assert entry["swim_law"]["perp_ratio"] == pytest.approx(1.0, rel=1e-4)
     np.testing.assert_allclose(entry["per_segment"]["magnitude_ratio"], 1.0, rtol=1e-9)
     assert entry["rft_dem_rod_eta"] is None  # no docs/dem medium under tmp_path
+    assert entry["in_table_s3"] is None and report["rod_ratios"] == {}
     (slope,) = report["eta_slope"]
     assert slope["eta_slope"] == pytest.approx(0.55)
     assert slope["rft_eta_slope"] == pytest.approx(0.69)  # the fake twins' eta at both f
@@ -116,6 +118,7 @@ def test_a_law_refitted_from_its_own_records_swims_as_that_law(tmp_path):
     assert "faces factor of that run" in text
     assert across_heads(report["runs"]) == []  # one head only
     assert report["head_drag"] == [] and "### The head's drag" not in text
+    assert "read in table S3's medium" not in text  # nothing to read it by
 
 
 def test_across_heads_takes_the_sandfishs_other_head_in_the_same_medium():
@@ -203,6 +206,9 @@ def test_the_head_drag_pairs_the_two_heads_of_one_medium_and_frequency(tmp_path,
         ("sandfish-tapered-lp-4hz", "sandfish-uniform-lp-4hz", False, 0.5),
         (check.name, "sandfish-uniform-lp-4hz", True, 0.52)]
     assert rows[1]["ratio"] == row["ratio"]  # the same records (seed 5) here
+    # each tapered run read in table S3's medium, the twins' head drag at the DEM's ratio
+    assert rows[0]["in_table_s3_at_ratio"] == carried(
+        sc_t, 0.5, load_medium(rod_law), sc_t.medium, head_drag=want["ratio"])["eta"]
 
 
 def test_the_smooth_taper_checks_have_their_slope_per_medium(tmp_path):
@@ -213,10 +219,20 @@ def test_the_smooth_taper_checks_have_their_slope_per_medium(tmp_path):
                                 ("sandfish-tapered-lp-4hz", 2.3),
                                 ("sandfish-tapered-cp-4hz", 2.0)):
         _fake_run(tmp_path / checks[base].name, points[base], 0.03, v_over_lambda, 0)
-    (slope,) = smooth_taper_slopes(tmp_path)
+    (slope,) = smooth_taper_slopes(tmp_path, root=tmp_path)
     assert slope["medium"] == "glass-3mm-lp" and slope["frequencies"] == [2.0, 4.0]
     assert slope["eta_slope"] == pytest.approx(0.6, rel=1e-12)
+    assert slope["in_table_s3_eta_slope"] is None  # no DEM rod law under tmp_path
     assert smooth_taper_slopes(tmp_path / "none") == []
+    # with it, each run is read in table S3's medium, and the slope is of those
+    rod_law = tmp_path / "docs" / "dem" / "user-lp-medium.json"
+    rod_law.parent.mkdir(parents=True)
+    shutil.copyfile(ROOT / "docs" / "dem" / "user-lp-medium.json", rod_law)
+    (slope,) = smooth_taper_slopes(tmp_path, root=tmp_path)
+    etas = [carried(points[b].scenario().replace(depth=0.03), 0.5, load_medium(rod_law),
+                    points[b].scenario().medium)["eta"]
+            for b in ("sandfish-tapered-lp-2hz", "sandfish-tapered-lp-4hz")]
+    assert slope["in_table_s3_eta_slope"] == pytest.approx(2 * etas[1] - etas[0], rel=1e-12)
 
 
 def _entry(name, body, shape, n_segments, frequency, v_over_lambda, rft_eta):
@@ -241,12 +257,37 @@ def test_eta_is_the_slope_of_v_over_lambda_against_f_per_body_and_n():
     assert slope["eta_slope"] == pytest.approx(0.3, rel=1e-12)
     assert slope["rft_eta_slope"] == pytest.approx(0.6, rel=1e-12)
     assert slope["left_out"] == ["e"]
+    assert slope["in_table_s3_eta_slope"] is None  # the runs were not read in table S3's
+    # read there at 0.35 + 0.02 (f - 0.5): v_x / lambda 0.35 f + 0.02 f^2 - 0.01 f, whose
+    # least-squares slope through two points is the chord's
+    read = [{**e, "in_table_s3": {"eta": 0.35 + 0.02 * (e["frequency"] - 0.5)}}
+            for e in entries[:2]]
+    (slope_s3,) = eta_slopes(read)
+    assert slope_s3["in_table_s3_eta_slope"] == pytest.approx(
+        (0.38 * 2.0 - 0.35 * 0.5) / 1.5, rel=1e-12)
     assert eta_slopes(entries[2:]) == []
     report = {"runs": [{**beyond, "servo_saturation": 1.0, "a_over_lambda_fitted": 0.15}],
               "eta_slope": [slope], "not_run": []}
     text = "\n".join(_markdown_of_one_run(report))
     assert "left out, its gait beyond the servos: e" in text
     assert "e: joint speed: needs 22.6 rad/s" in text and "in 100 % of the samples" in text
+
+
+def test_the_runs_read_in_table_s3s_medium_have_their_table():
+    run = {**_entry("sandfish-uniform-lp-4hz", "sandfish", "uniform", 50, 4.0, 2.0, 0.49),
+           "medium": "glass-3mm-lp",
+           "in_table_s3": {"twin_source": 0.594, "twin_to": 0.489, "eta": 0.454,
+                           "sides_only": 0.579, "cap_only": 0.377}}
+    ratios = {"cap_over_side_normal": 1.368, "side_axial_over_normal": 0.113,
+              "side_axial_over_normal_45": 0.249}
+    report = {"runs": [run], "eta_slope": [], "not_run": [],
+              "rod_ratios": {"glass-3mm-lp": {"table_s3": ratios, "dem_rod": {
+                  **ratios, "side_axial_over_normal_45": 0.128}}}}
+    text = "\n".join(_markdown_of_one_run(report))
+    assert "| glass-3mm-lp | 1.368 / 1.368 | 0.113 / 0.113 | 0.249 / 0.128 |" in text
+    # the paper's flat head beside the run read in its medium
+    assert (f"| sandfish-uniform-lp-4hz | 0.500 | 0.594 / 0.489 | 0.454 | 0.579 | 0.377 | "
+            f"{target('sim.eta_flat_head').quote()} |") in text
 
 
 def _markdown_of_one_run(report):

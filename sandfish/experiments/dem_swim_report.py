@@ -61,6 +61,7 @@ import numpy as np
 
 from sandfish.dem.fit import save_medium
 from sandfish.dem.head_drag import head_drag_ratio, wedge_drag_ratio
+from sandfish.dem.medium_transfer import carried, rod_ratios
 from sandfish.dem.swim_law import (
     body_scaled,
     face_corrected,
@@ -260,6 +261,12 @@ CHECKS: tuple[Check, ...] = (
     Check("sandfish-tapered-lp-4hz-smooth-taper-mujoco-half", "sandfish-tapered-lp-4hz",
           "the taper smooth, MuJoCo step halved (2e-5 s)", mujoco_dt=2e-5, smooth_taper=True,
           against="sandfish-tapered-lp-4hz-smooth-taper"),
+    # the smooth taper in two of the staircase's other beds (the same pours): the spread of its
+    # eta over beds, and the taper's change bed by bed
+    *(Check(f"sandfish-tapered-lp-4hz-smooth-taper-seed-{seed}", "sandfish-tapered-lp-4hz",
+            f"the taper smooth, in the bed poured from seed {seed}", seed=seed,
+            smooth_taper=True, against=f"sandfish-tapered-lp-4hz-seed-{seed}")
+      for seed in (2, 3)),
     # the paper's container (section 3, table S1: sandfish.dem.coupled's paper mode) instead of
     # the user bed, at the defaults
     Check("sandfish-tapered-lp-4hz-paper", "sandfish-tapered-lp-4hz",
@@ -281,6 +288,14 @@ CHECKS: tuple[Check, ...] = (
             "the same bed", grain_friction=0.16,
             rod_law=Path("docs") / "dem" / "user-plastic-lp-mu-pp-0.16-medium.json")
       for base in ("robot-n7-1hz", "robot-n15")),
+    # and the flat-headed sandfish in 3 mm glass with the grains' friction doubled, its rod law
+    # measured first and the twins' change written down before the swim ran: a medium change
+    # our DEM swimmer makes, against what its RFT twins carry it to
+    # (sandfish.dem.medium_transfer; examples/dem_rod_friction.py --preset glass-3mm)
+    Check("sandfish-uniform-lp-4hz-mu-pp-0.2", "sandfish-uniform-lp-4hz",
+          "grains' friction mu_pp doubled from the insertion on (0.2; table S1: 0.10), in the "
+          "same bed", grain_friction=0.2,
+          rod_law=Path("docs") / "dem" / "user-lp-mu-pp-0.2-medium.json"),
     # not a halving: the DEM step changed by one part in a million, how far two runs of the same
     # bed drift apart from a round-off-sized difference over the run (the floor under which a
     # check's change is not resolved; examples/dem_swim_convergence.py does the same in tiny)
@@ -535,12 +550,14 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
         save_medium(folder / SWIM_LAW_MEDIUM, law.medium,
                     fitted_to=f"the DEM swim {point.name} (sandfish.dem.swim_law.fit_swim_law)")
         dem_rod = _DEM_ROD_MEDIA.get(sc.medium_name)
-        dem_rod_eta = over_dem_rod = None
+        dem_rod_eta = over_dem_rod = in_table_s3 = None
         if dem_rod is not None and (Path(root) / dem_rod).is_file():
             med = medium_from_dict(json.loads((Path(root) / dem_rod).read_text()))
             dem_rod_eta = _swim_eta(sc, med)
             # what swimming through its own wake changes against the rod in the resting bed
             over_dem_rod = list(side_law_ratios(law.medium, med))
+            # the run read in the paper's medium, as the RFT twins see ours against it
+            in_table_s3 = carried(sc, result["eta"], med, sc.medium)
         scale = _body_scale(sc, result["eta"])
         if scale is not None:
             save_medium(folder / SIDES_FACTOR_MEDIUM, body_scaled(sc.medium, scale),
@@ -558,6 +575,7 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
             "frequency": sc.frequency, "depth": sc.depth, "eta": result["eta"],
             "v_x": result["v_x"], "lambda": result["lambda"], "rft_eta": result["rft_eta"],
             "rft_dem_rod_eta": dem_rod_eta, "swim_law_over_dem_rod": over_dem_rod,
+            "in_table_s3": in_table_s3,
             "rft_swim_law_eta": _swim_eta(sc, law.medium),
             "rft_body_half_eta": _swim_eta(sc, body_scaled(sc.medium)),
             "body_scale": scale, "face_factor": faces,
@@ -620,14 +638,26 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
     checks = measure_checks(checks_dir, runs_dir, root)
     checked = {row["name"] for row in checks}
     return {"runs": entries, "eta_slope": eta_slopes(entries),
+            "rod_ratios": _rod_ratios(root),
             "head_drag": head_drags(runs, root, checks_dir, face_factors),
-            "smooth_taper_slope": smooth_taper_slopes(checks_dir),
+            "smooth_taper_slope": smooth_taper_slopes(checks_dir, root),
             "not_run": [p.name for p in POINTS if p.name not in done],
             "checks": checks, "over_beds": over_beds(checks, entries),
             # a check is not run unless its run is there, or the table's run is its run
             "checks_not_run": [c.name for c in CHECKS if c.name not in checked
                                and not _is_table_run(runs_dir, c)],
             "wall_time_s": time.perf_counter() - t0}
+
+
+def _rod_ratios(root) -> dict:
+    """Per medium of :data:`_DEM_ROD_MEDIA` with its file under ``root``: the rod laws' stress
+    ratios (:func:`sandfish.dem.medium_transfer.rod_ratios`), table S3's and our DEM rod's."""
+    from sandfish.media import get_medium
+
+    return {name: {"table_s3": rod_ratios(get_medium(name)),
+                   "dem_rod": rod_ratios(medium_from_dict(json.loads(
+                       (Path(root) / path).read_text())))}
+            for name, path in _DEM_ROD_MEDIA.items() if (Path(root) / path).is_file()}
 
 
 def head_drags(runs: list[tuple], root: Path | str = ".", checks_dir: Path | str = SWIM_CHECKS,
@@ -672,25 +702,27 @@ def head_drags(runs: list[tuple], root: Path | str = ".", checks_dir: Path | str
         measured = head_drag_ratio(records, flat_records, sc, flat_sc,
                                    START_UP_CYCLES / sc.frequency)
         dem_rod = _DEM_ROD_MEDIA.get(sc.medium_name)
-        rod_wedge = (wedge_drag_ratio(medium_from_dict(json.loads(
-            (Path(root) / dem_rod).read_text()))) if dem_rod is not None
-            and (Path(root) / dem_rod).is_file() else None)
+        rod_med = (medium_from_dict(json.loads((Path(root) / dem_rod).read_text()))
+                   if dem_rod is not None and (Path(root) / dem_rod).is_file() else None)
+        rod_wedge = None if rod_med is None else wedge_drag_ratio(rod_med)
+        # (a head drag is a factor in [0, 10]: sandfish.scenario.FIELDS)
+        at_ratio = 0.0 <= measured["ratio"] <= 10.0
         factor, flat_factor = (faces(name, sc, result["eta"]),
                                faces(flat_name, flat_sc, flat_result["eta"]))
         smooth = bool(result.get("smooth_taper", False))
         # the flat head's faces' factor carried over to this taper, held out: as it is on the
         # staircase (each shoulder a face across the axis), times the DEM rod law's smooth
         # taper on the smooth one (the laws of inclined faces, as sandfish.dem.head_drag)
-        carried = eta_carried = None
+        from_flat = eta_carried = None
         if flat_factor is not None and (rod_wedge is not None or not smooth):
-            carried = flat_factor * (rod_wedge["ratio"] if smooth else 1.0)
-            corrected = face_corrected(sc, carried)
+            from_flat = flat_factor * (rod_wedge["ratio"] if smooth else 1.0)
+            corrected = face_corrected(sc, from_flat)
             eta_carried = _swim_eta(corrected, corrected.medium)
         rows.append({"medium": sc.medium_name, "frequency": sc.frequency, "tapered": name,
                      "face_factor": factor, "uniform_face_factor": flat_factor,
                      "face_factor_ratio": (factor / flat_factor if factor is not None
                                            and flat_factor else None),
-                     "face_factor_from_flat_head": carried, "eta_from_flat_head": eta_carried,
+                     "face_factor_from_flat_head": from_flat, "eta_from_flat_head": eta_carried,
                      "smooth_taper": smooth,
                      "uniform": flat_name, **measured, "eta": result["eta"],
                      "uniform_eta": flat_result["eta"],
@@ -699,26 +731,35 @@ def head_drags(runs: list[tuple], root: Path | str = ".", checks_dir: Path | str
                      "paper": target("rft.head_drag_reduced").value,
                      "rft_tapered_eta": result["rft_eta"],
                      "rft_uniform_eta": flat_result["rft_eta"],
-                     # (a head drag is a factor in [0, 10]: sandfish.scenario.FIELDS)
                      "rft_eta_at_ratio": _swim_eta(sc.replace(head_drag=measured["ratio"]),
-                                                   sc.medium)
-                     if 0.0 <= measured["ratio"] <= 10.0 else None})
+                                                   sc.medium) if at_ratio else None,
+                     # the tapered run read in table S3's medium with the twins' head drag at
+                     # the DEM's ratio, the head as the DEM measured it (not the paper's 0.3)
+                     "in_table_s3_at_ratio": carried(sc, result["eta"], rod_med, sc.medium,
+                                                     head_drag=measured["ratio"])["eta"]
+                     if at_ratio and rod_med is not None else None})
     return rows
 
 
-def smooth_taper_slopes(checks_dir: Path | str = SWIM_CHECKS) -> list[dict]:
+def smooth_taper_slopes(checks_dir: Path | str = SWIM_CHECKS,
+                        root: Path | str = ".") -> list[dict]:
     """:func:`eta_slopes` of the finished smooth-taper checks in ``checks_dir`` (per medium,
-    over their frequencies), as the table's runs have theirs."""
+    over their frequencies), as the table's runs have theirs, each read in table S3's medium
+    too where the medium's DEM rod law is under ``root``."""
     rows = []
     for check in CHECKS:
         path = Path(checks_dir) / check.name / "result.json"
         if check in SMOOTH_TAPER_CHECKS and path.is_file():
             result = json.loads(path.read_text())
             if result.get("complete", True):
+                sc = check.scenario().replace(depth=result["depth"])
+                dem_rod = Path(root) / _DEM_ROD_MEDIA.get(sc.medium_name, "-")
                 rows.append({"name": check.name, **{key: result[key] for key in (
                     "body", "shape", "medium", "n_segments", "a_over_lambda", "frequency",
                     "v_x", "lambda", "rft_eta")},
-                    "limits_exceeded": result.get("limits_exceeded", [])})
+                    "limits_exceeded": result.get("limits_exceeded", []),
+                    "in_table_s3": carried(sc, result["eta"], medium_from_dict(json.loads(
+                        dem_rod.read_text())), sc.medium) if dem_rod.is_file() else None})
     return eta_slopes(rows)
 
 
@@ -803,6 +844,57 @@ def _head_drags(rows: list[dict]) -> list[str]:
     return out
 
 
+def _in_table_s3(report: dict) -> list[str]:
+    runs = [e for e in report["runs"] if e.get("in_table_s3")]
+    if not runs:
+        return []
+    out = ["", "### Our swimmers read in table S3's medium", "",
+           "Our DEM's rod drags are not table S3's (`docs/dem/user-*-medium.json` against the "
+           "paper's fits): their stress ratios on the same rod (per unit area; "
+           "`sandfish.dem.medium_transfer.rod_ratios`):", "",
+           "| medium | cap (psi 0) / sides normal (psi 90), table S3 / DEM rod "
+           "| sides axial (psi 0) / normal (psi 90) | sides axial / normal at psi 45 |",
+           "|---|---|---|---|"]
+    for name, r in report.get("rod_ratios", {}).items():
+        s3, rod = r["table_s3"], r["dem_rod"]
+        out.append(f"| {name} | " + " | ".join(
+            f"{s3[k]:.3f} / {rod[k]:.3f}" for k in (
+                "cap_over_side_normal", "side_axial_over_normal", "side_axial_over_normal_45"))
+            + " |")
+    out += ["", "Each run's eta carried into table S3's medium by its RFT twins "
+            "(`sandfish.dem.medium_transfer.carried`: the DEM eta times the twin's eta with "
+            "table S3's law over the twin's with our DEM rod law, the model's head drag; and "
+            "with only the sides' or only the end cap's law of table S3): what our swimmer "
+            "would swim in the paper's medium if it departed from its twin there as it does "
+            "here.", "",
+            "| run | DEM eta | twin, DEM rod law / table S3 | in table S3's medium "
+            "| sides only | cap only | paper |", "|---|---|---|---|---|---|---|"]
+    for e in runs:
+        c = e["in_table_s3"]
+        paper_eta = paper_target(e["body"], e["shape"], e["medium"], e["n_segments"])
+        out.append(f"| {e['name']} | {e['eta']:.3f} | {c['twin_source']:.3f} / "
+                   f"{c['twin_to']:.3f} | {c['eta']:.3f} | {c['sides_only']:.3f} | "
+                   f"{c['cap_only']:.3f} | {'-' if paper_eta is None else paper_eta.quote()} |")
+    slopes = [s for s in report["eta_slope"] if s.get("in_table_s3_eta_slope") is not None]
+    if slopes:
+        out += ["", "Slopes of the carried runs: " + "; ".join(
+            f"{_slope_body(s)}, {s['medium']}: {s['in_table_s3_eta_slope']:.3f} (ours "
+            f"{s['eta_slope']:.3f})" for s in slopes) + "."]
+    heads = [h for h in report.get("head_drag", []) if h.get("in_table_s3_at_ratio")]
+    if heads:
+        out += ["", "The tapered runs carried with the twins' head drag at the DEM's ratio "
+                "(the head as our DEM measured it, not the paper's 0.3): " + "; ".join(
+                    f"{h['tapered']}{' (smooth)' if h['smooth_taper'] else ''} "
+                    f"{h['in_table_s3_at_ratio']:.3f} at {h['ratio']:.2f}" for h in heads)
+                + "."]
+    return out
+
+
+def _slope_body(s: dict) -> str:
+    return (f"sandfish, {s['shape']}" if s["body"] == "sandfish"
+            else f"{s['body']}, N = {s['n_segments']}")
+
+
 def eta_slopes(entries: list[dict]) -> list[dict]:
     """Eta as the paper measured it (section 2 for the sandfish, figure 5a for the robot): the
     slope of v_x / lambda (1/s) against f (Hz), least squares over the runs of one body, head,
@@ -827,11 +919,17 @@ def eta_slopes(entries: list[dict]) -> list[dict]:
         f = np.array([e["frequency"] for e in rows])
         v_over_lam = np.array([e["v_x"] / e["lambda"] for e in rows])
         rft_v_over_lam = np.array([e["rft_eta"] * e["frequency"] for e in rows])
+        # the runs read in table S3's medium (:mod:`sandfish.dem.medium_transfer`), where all
+        # of them have been: their v_x / lambda is the carried eta times f
+        carried_etas = [(e.get("in_table_s3") or {}).get("eta") for e in rows]
+        in_s3 = (None if None in carried_etas else
+                 float(np.polyfit(f, np.array(carried_etas) * f, 1)[0]))
         slopes.append({"body": body, "shape": shape, "medium": medium,
                        "n_segments": n_segments, "a_over_lambda": a_over_lambda,
                        "runs": [e["name"] for e in rows], "frequencies": f.tolist(),
                        "eta_slope": float(np.polyfit(f, v_over_lam, 1)[0]),
                        "rft_eta_slope": float(np.polyfit(f, rft_v_over_lam, 1)[0]),
+                       "in_table_s3_eta_slope": in_s3,
                        "left_out": left_out.get(key, [])})
     return slopes
 
@@ -910,8 +1008,7 @@ def markdown(report: dict | None) -> list[str]:
         out += _across_heads(report["runs"])
     out.append("")
     for s in report["eta_slope"]:
-        body = (f"sandfish, {s['shape']}" if s["body"] == "sandfish"
-                else f"{s['body']}, N = {s['n_segments']}")
+        body = _slope_body(s)
         paper_eta = paper_target(s["body"], s["shape"], s["medium"], s["n_segments"])
         paper = "" if paper_eta is None else f"; paper {paper_eta.quote()}"
         left = s.get("left_out", [])
@@ -921,12 +1018,15 @@ def markdown(report: dict | None) -> list[str]:
                    f"{s['eta_slope']:.3f} (the RFT twins' slope {s['rft_eta_slope']:.3f}"
                    f"{paper}{left}).")
     out += _head_drags(report.get("head_drag", []))
+    out += _in_table_s3(report)
     for sl in report.get("smooth_taper_slope", []):
         out.append("")
         out.append(f"Slope of v_x / lambda against f (the smooth-taper checks, {sl['medium']}, "
                    f"{', '.join(f'{f:g}' for f in sl['frequencies'])} Hz): eta = "
-                   f"{sl['eta_slope']:.3f} (the RFT twins' {sl['rft_eta_slope']:.3f}; the "
-                   f"paper's tapered sandfish in LP {target('sim.eta_tapered').quote()}).")
+                   f"{sl['eta_slope']:.3f} (the RFT twins' {sl['rft_eta_slope']:.3f}"
+                   + ("" if sl.get("in_table_s3_eta_slope") is None else
+                      f"; read in table S3's medium {sl['in_table_s3_eta_slope']:.3f}")
+                   + f"; the paper's tapered sandfish in LP {target('sim.eta_tapered').quote()}).")
     beyond = [e for e in report["runs"] if e.get("limits_exceeded")]
     if beyond:
         out += ["", "Gaits beyond the servos (`sandfish.scenario.gait_limits_exceeded`; the RFT "
