@@ -451,6 +451,31 @@ def test_the_halving_over_beds_pairs_each_bed_with_its_own_run():
     assert over_beds(checks[:2], runs) is None
 
 
+def test_the_smooth_taper_over_beds_pairs_each_bed_with_its_staircase():
+    from sandfish.experiments.dem_swim_report import CHECKS, smooth_taper_over_beds
+
+    names = [c.name for c in CHECKS if c.smooth_taper and c.base == "sandfish-tapered-lp-4hz"]
+    table_bed = "sandfish-tapered-lp-4hz-smooth-taper"
+    seeded = [n for n in names if "-seed-" in n]
+    halved = "sandfish-tapered-lp-4hz-smooth-taper-exchange-half"  # against a smooth run
+    assert table_bed in names and halved in names and len(seeded) >= 2
+    by_name = {c.name: c for c in CHECKS}
+    rows = [{"name": table_bed, "base": "sandfish-tapered-lp-4hz", "eta": 0.60,
+             "base_eta": 0.51, "eta_change": 0.60 / 0.51 - 1.0},
+            *({"name": n, "base": by_name[n].against, "eta": eta, "base_eta": base,
+               "eta_change": eta / base - 1.0}
+              for n, eta, base in zip(seeded, (0.58, 0.56), (0.49, 0.48), strict=True)),
+            {"name": halved, "base": table_bed, "eta": 0.59, "base_eta": 0.60,
+             "eta_change": 0.59 / 0.60 - 1.0}]
+    beds = smooth_taper_over_beds(rows)
+    assert beds["checks"] == [table_bed, *seeded[:2]]  # not the halving: its base is smooth
+    assert beds["eta_mean"] == pytest.approx(0.58) and beds["eta_sd"] == pytest.approx(0.02)
+    assert beds["staircase_etas"] == [0.51, 0.49, 0.48]
+    assert beds["mean_change"] == pytest.approx(np.mean([0.6 / 0.51, 0.58 / 0.49,
+                                                         0.56 / 0.48]) - 1.0)
+    assert smooth_taper_over_beds(rows[:1] + rows[-1:]) is None  # one bed only
+
+
 def test_a_check_of_another_medium_has_the_twins_of_both_rod_laws(tmp_path):
     # the table-S3 twin does not see a changed friction: the row carries the twins with the
     # changed medium's rod law and with the run's medium's DEM rod law

@@ -81,7 +81,8 @@ __all__ = ["POINTS", "CHECKS", "SMOOTH_TAPER_CHECKS", "SWIM_REPORT", "SWIM_RUNS"
            "SWIM_SUMMARY", "SWIM_LAW_MEDIUM", "SIDES_FACTOR_MEDIUM", "FACE_FACTOR_MEDIUM",
            "Point", "Check", "paper_target", "run_point", "open_run", "measure",
            "measure_checks", "eta_slopes", "markdown", "load_report", "across_heads",
-           "head_drags", "smooth_taper_slopes", "summary_runs", "main"]
+           "head_drags", "smooth_taper_slopes", "smooth_taper_over_beds", "summary_runs",
+           "main"]
 
 #: Relative to the repository root.
 SWIM_RUNS = Path("docs") / "dem" / "swim-runs"
@@ -460,6 +461,33 @@ def over_beds(checks: list[dict], runs: list[dict]) -> dict | None:
             "beds_eta_sd": float(np.std(etas, ddof=1)) if len(etas) > 1 else None}
 
 
+def smooth_taper_over_beds(checks: list[dict]) -> dict | None:
+    """The smooth taper over beds, from the rows of :func:`measure_checks`: every smooth-taper
+    check of one point at the coupling's defaults in a bed of its own (the table's, or another
+    seed's), each against the staircase in the same bed (the table's run, or the seed's check):
+    its etas, their mean and standard deviation, and the change from the staircase bed by bed.
+    None without two such beds."""
+    by_name = {c.name: c for c in CHECKS}
+    rows = [row for row in checks if (
+        (c := by_name[row["name"]]).smooth_taper and c.exchange_steps is None
+        and c.dem_dt is None and c.mujoco_dt is None and c.depth is None and c.mode == "user"
+        and c.bed_margin == 1.0 and c.grain_friction is None
+        # against a staircase run: the table's (not a check) or a check of the staircase
+        and not (row["base"] in by_name and by_name[row["base"]].smooth_taper))]
+    by_point: dict[str, list[dict]] = {}
+    for row in rows:
+        by_point.setdefault(by_name[row["name"]].base, []).append(row)
+    point, rows = max(by_point.items(), key=lambda kv: len(kv[1]), default=(None, []))
+    if len(rows) < 2:
+        return None
+    etas = np.array([row["eta"] for row in rows])
+    changes = np.array([row["eta_change"] for row in rows])
+    return {"point": point, "checks": [row["name"] for row in rows], "etas": etas.tolist(),
+            "eta_mean": float(etas.mean()), "eta_sd": float(etas.std(ddof=1)),
+            "staircase_etas": [row["base_eta"] for row in rows],
+            "changes": changes.tolist(), "mean_change": float(changes.mean())}
+
+
 def _bed_of(check: Check) -> tuple:
     """What a check's bed is poured from: its seed, bed margin, depth and mode (the table's
     runs: 0, 1, None, "user")."""
@@ -643,6 +671,7 @@ def measure(runs_dir: Path | str = SWIM_RUNS, root: Path | str = ".",
             "smooth_taper_slope": smooth_taper_slopes(checks_dir, root),
             "not_run": [p.name for p in POINTS if p.name not in done],
             "checks": checks, "over_beds": over_beds(checks, entries),
+            "smooth_taper_over_beds": smooth_taper_over_beds(checks),
             # a check is not run unless its run is there, or the table's run is its run
             "checks_not_run": [c.name for c in CHECKS if c.name not in checked
                                and not _is_table_run(runs_dir, c)],
@@ -1091,6 +1120,15 @@ def markdown(report: dict | None) -> list[str]:
                 f"{beds['beds_eta_mean']:.3f}"
                 + ("" if sd is None else f", standard deviation {sd:.3f}, "
                    f"{100 * sd / beds['beds_eta_mean']:.1f} %") + ")."]
+    smooth = report.get("smooth_taper_over_beds")
+    if smooth:
+        out += ["", f"The smooth taper over beds ({smooth['point']} at the defaults, each "
+                "against the staircase in its own bed: " + ", ".join(smooth["checks"]) + "): "
+                f"eta {', '.join(f'{e:.3f}' for e in smooth['etas'])} (mean "
+                f"{smooth['eta_mean']:.3f}, standard deviation {smooth['eta_sd']:.3f}); the "
+                f"staircase's {', '.join(f'{e:.3f}' for e in smooth['staircase_etas'])}; "
+                f"change {', '.join(f'{100 * c:+.1f}' for c in smooth['changes'])} % (mean "
+                f"{100 * smooth['mean_change']:+.1f} %)."]
     not_run = [*report["not_run"], *report.get("checks_not_run", [])]
     if not_run:
         out += ["", f"Not run yet: {', '.join(not_run)}."]
