@@ -2,10 +2,10 @@
 S4's rod, ``sandfish.dem.rod_drag.PLASTIC_MODES["user"]``; ``--preset glass-3mm --packing lp``
 section 3's rod in the 3 mm glass bed, ``MODES["user"]``), dragged at psi = 0 and 90 deg with one
 friction setting changed at a time from table S1's (mu_bp 0.27, mu_pp 0.08 in plastic and 0.10 in
-glass, the tangential spring), every drag on a copy of one bed::
+glass, the tangential spring, grains that turn), every drag on a copy of one bed::
 
     NUMBA_NUM_THREADS=1 python examples/dem_rod_friction.py TABLE --mu-bp 0.15 0.45 \\
-        --mu-pp 0.16 0.3 --tangential no_history
+        --mu-pp 0.16 0.3 --tangential no_history --no-rotation
 
 ``TABLE`` is a ``sandfish dem rod-drag --mode user --preset <preset> --out TABLE`` table: its
 bed checkpoint (``TABLE.bed.npz``) is reused, or poured and saved there. With ``--tables DIR``
@@ -43,6 +43,8 @@ def main() -> None:
     ap.add_argument("--mu-bp", type=float, nargs="*", default=[], help="rod-grain friction")
     ap.add_argument("--mu-pp", type=float, nargs="*", default=[], help="grain-grain friction")
     ap.add_argument("--tangential", nargs="*", default=[], choices=TANGENTIAL_MODELS)
+    ap.add_argument("--no-rotation", action="store_true",
+                    help="also a setting whose grains translate but do not turn")
     ap.add_argument("--tables", default=None, help="folder for a full table per setting")
     ap.add_argument("--skip-default", action="store_true", help="leave out table S1's setting")
     ap.add_argument("--preset", default="plastic-6mm", choices=("plastic-6mm", "glass-3mm"),
@@ -60,11 +62,16 @@ def main() -> None:
     settings += [(f"mu_bp {mu:g}", "mu_bp", mu) for mu in args.mu_bp]
     settings += [(f"mu_pp {mu:g}", "mu_pp", mu) for mu in args.mu_pp]
     settings += [(f"tangential {t}", "tangential", t) for t in args.tangential]
+    settings += [("no rotation", "rotation", False)] if args.no_rotation else []
     out = {"grains": bed.system.n, "depth_m": cfg.depth, "speed_m_s": cfg.speed, "runs": []}
     for label, key, value in settings:
         changed = copy.deepcopy(bed)
         if key == "tangential":
             changed.system.set_tangential(value)
+        elif key == "rotation":
+            # no moment of inertia: the contacts' torques turn no grain
+            changed.system.inv_i[:] = 0.0
+            changed.system.omg[:] = 0.0
         elif key is not None:
             setattr(changed.system, key, value)
         if args.tables is not None:

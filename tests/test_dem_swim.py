@@ -340,6 +340,34 @@ def test_grain_friction_acts_from_the_insertion_and_is_part_of_the_setup(robot_b
         DemSwim(sc, "tiny", out=rough_dir)
 
 
+@pytest.mark.parametrize("flag", [0, 1, "no", None])
+def test_grain_rotation_that_is_not_a_bool_is_refused_by_name(flag):
+    with pytest.raises(ValueError, match="grain_rotation must be True or False"):
+        DemSwim(ROBOT, "tiny", grain_rotation=flag)
+
+
+@pytest.mark.slow
+def test_grains_held_from_turning_stay_so_and_are_part_of_the_setup(robot_bed, tmp_path):
+    sc = ROBOT.replace(samples_per_cycle=64)
+    plain = DemSwim(sc, "tiny", out=_run_dir(tmp_path, robot_bed, "plain"))
+    plain.run(stop_after=2)
+    held_dir = _run_dir(tmp_path, robot_bed, "held")
+    held = DemSwim(sc, "tiny", out=held_dir, grain_rotation=False)
+    # the same bed and the same insertion: only the grains' turning differs
+    assert held.system.n == plain.system.n and held.removed == plain.removed
+    held.run(stop_after=2)
+    assert np.all(held.system.inv_i == 0.0) and np.all(held.system.omg == 0.0)
+    assert np.any(plain.system.omg != 0.0)  # the body turns the grains it touches
+    assert held.result()[1]["grain_rotation"] is False
+    assert plain.result()[1]["grain_rotation"] is True
+    assert held.coupling.momentum_residual < 1e-12
+    # resumed held (the checkpoint keeps it), refused as a run whose grains turn
+    again = DemSwim(sc, "tiny", out=held_dir, grain_rotation=False)
+    assert again.sample == 2 and np.all(again.system.inv_i == 0.0)
+    with pytest.raises(ValueError, match="another setup"):
+        DemSwim(sc, "tiny", out=held_dir)
+
+
 @pytest.mark.slow
 def test_segment_dragged_by_mujoco_matches_rod_drag():
     from sandfish.dem.rod_drag import MODES as ROD_MODES

@@ -44,6 +44,9 @@ def register_swim(sub) -> None:
                    help="the tapered sandfish's segments as wedges of the taper's own widths in "
                         "the DEM, not boxes of its mean width over each (MuJoCo's body is the "
                         "same)")
+    s.add_argument("--no-grain-rotation", action="store_true",
+                   help="from the body's insertion on the grains translate but do not turn "
+                        "(the bed keeps the packing it settled to)")
     s.add_argument("--stop-after", type=int, default=None,
                    help="stop after this many samples (resume later from --out)")
     s.add_argument("--no-resume", action="store_true", help="ignore checkpoints in --out")
@@ -69,7 +72,8 @@ def dem_swim_command(args) -> int:
     numerics = CouplingNumerics(args.dem_dt, args.mujoco_dt, args.exchange_interval)
     run = DemSwim(sc, args.mode, depth=args.depth, margin=args.bed_margin, numerics=numerics,
                   out=args.out, progress=not args.quiet, resume=not args.no_resume,
-                  grain_friction=args.mu_pp, smooth_taper=args.smooth_taper)
+                  grain_friction=args.mu_pp, smooth_taper=args.smooth_taper,
+                  grain_rotation=not args.no_grain_rotation)
     run.run(stop_after=args.stop_after)
     out = run.write_results()
     if args.json:

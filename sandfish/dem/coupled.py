@@ -669,10 +669,14 @@ class DemSwim:
                  margin: float = 1.0, numerics: CouplingNumerics = CouplingNumerics(),
                  out: str | os.PathLike | None = None, still: bool = False,
                  progress: bool = False, resume: bool = True,
-                 grain_friction: float | None = None, smooth_taper: bool = False):
+                 grain_friction: float | None = None, smooth_taper: bool = False,
+                 grain_rotation: bool = True):
         if not isinstance(smooth_taper, bool):
             raise ValueError(f"smooth_taper must be True or False, got {smooth_taper!r}")
+        if not isinstance(grain_rotation, bool):
+            raise ValueError(f"grain_rotation must be True or False, got {grain_rotation!r}")
         self.smooth_taper = smooth_taper
+        self.grain_rotation = grain_rotation
         if grain_friction is not None and not (math.isfinite(grain_friction)
                                                and 0.0 <= grain_friction <= MAX_GRAIN_FRICTION):
             raise ValueError(f"grain_friction must lie in [0, {MAX_GRAIN_FRICTION:g}], got "
@@ -714,6 +718,11 @@ class DemSwim:
         if self.grain_friction is not None:
             # the bed keeps the packing it settled to with table S1's friction
             system.mu_pp = self.grain_friction
+        if not self.grain_rotation:
+            # the grains keep their positions and stop turning: no moment of inertia is
+            # overcome, the torques of their contacts turn nothing (a checkpoint keeps it)
+            system.inv_i[:] = 0.0
+            system.omg[:] = 0.0
         self.surface_z = bed.surface_z
         self.coupling = Coupling(self.model, self.data, system, self.geoms, offset,
                                  self.dem_steps, self.mj_substeps, wedges=self.wedges)
@@ -836,7 +845,8 @@ class DemSwim:
                 f"dem_dt={self.dem_dt!r} dem_steps={self.dem_steps} "
                 f"mj_substeps={self.mj_substeps} plan={self.plan!r}"
                 + ("" if self.grain_friction is None else f" mu_pp={self.grain_friction!r}")
-                + (" smooth_taper=True" if self.smooth_taper else ""))
+                + (" smooth_taper=True" if self.smooth_taper else "")
+                + ("" if self.grain_rotation else " grain_rotation=False"))
 
     def _load(self) -> None:
         with np.load(self.out / "run.npz", allow_pickle=False) as z:
@@ -908,7 +918,7 @@ class DemSwim:
                  "bed_margin": self.margin,
                  "dem_dt": self.dem_dt, "mujoco_dt": float(self.model.opt.timestep),
                  "exchange_interval": c.interval, "mu_pp": float(self.system.mu_pp),
-                 "smooth_taper": self.smooth_taper}
+                 "smooth_taper": self.smooth_taper, "grain_rotation": self.grain_rotation}
         return res, extra
 
 
@@ -958,7 +968,8 @@ def swim_dem(scenario: Scenario, mode: str = "tiny", *, depth: float | None = No
              margin: float = 1.0, numerics: CouplingNumerics = CouplingNumerics(),
              out: str | os.PathLike | None = None, still: bool = False, progress: bool = False,
              resume: bool = True, grain_friction: float | None = None,
-             smooth_taper: bool = False) -> tuple[SwimResult, dict, dict]:
+             smooth_taper: bool = False, grain_rotation: bool = True
+             ) -> tuple[SwimResult, dict, dict]:
     """Swim ``scenario`` in a DEM bed of ``mode`` (module docstring). With ``out`` the poured bed
     and a checkpoint after every sample are written there and a rerun resumes from them.
     ``still`` holds the servos on the t = 0 shape (no gait) from rest. ``grain_friction``:
@@ -967,13 +978,15 @@ def swim_dem(scenario: Scenario, mode: str = "tiny", *, depth: float | None = No
     "can be easily varied" in the simulation (section 8). ``smooth_taper``: the tapered
     sandfish's segments are wedges of the taper's own widths in the DEM instead of boxes of
     its mean width over each (:func:`taper_wedges`; MuJoCo's body is the same).
+    ``grain_rotation`` False: from the body's insertion on the grains translate but do not
+    turn (the bed was settled turning): a medium whose grains cannot roll past the body.
 
     Returns (the measured :class:`SwimResult`, the DEM's numbers: grains, steps, wall_time_s,
     momentum_residual, packing near the body, ...; the per-segment records of
     :meth:`DemSwim.segment_records`)."""
     run = DemSwim(scenario, mode, depth=depth, margin=margin, numerics=numerics, out=out,
                   still=still, progress=progress, resume=resume, grain_friction=grain_friction,
-                  smooth_taper=smooth_taper)
+                  smooth_taper=smooth_taper, grain_rotation=grain_rotation)
     run.run()
     res, extra = run.result()
     return res, extra, run.segment_records()

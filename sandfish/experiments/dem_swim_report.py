@@ -191,6 +191,8 @@ class Check:
     #: the tapered sandfish's segments as wedges of the taper's own widths in the DEM
     #: (sandfish.dem.coupled.taper_wedges) instead of boxes of its mean width over each
     smooth_taper: bool = False
+    #: False: the grains translate but do not turn from the insertion on (the medium itself)
+    grain_rotation: bool = True
 
     def point(self) -> Point:
         """The base point."""
@@ -297,6 +299,25 @@ CHECKS: tuple[Check, ...] = (
           "grains' friction mu_pp doubled from the insertion on (0.2; table S1: 0.10), in the "
           "same bed", grain_friction=0.2,
           rod_law=Path("docs") / "dem" / "user-lp-mu-pp-0.2-medium.json"),
+    # the grains held from turning from the insertion on (sandfish.dem.coupled's
+    # grain_rotation): the section 3 rod in that medium meets table S3's forces (docs/dem/
+    # user-lp-no-rotation.csv); the flat head and the smooth taper swum in it
+    Check("sandfish-uniform-lp-4hz-no-rotation", "sandfish-uniform-lp-4hz",
+          "grains do not turn from the insertion on, in the same bed", grain_rotation=False,
+          rod_law=Path("docs") / "dem" / "user-lp-no-rotation-medium.json"),
+    Check("sandfish-tapered-lp-4hz-smooth-taper-no-rotation", "sandfish-tapered-lp-4hz",
+          "the taper smooth, grains do not turn from the insertion on, in the same bed",
+          grain_rotation=False, smooth_taper=True,
+          rod_law=Path("docs") / "dem" / "user-lp-no-rotation-medium.json",
+          against="sandfish-tapered-lp-4hz-smooth-taper"),
+    Check("robot-n7-1hz-no-rotation", "robot-n7-1hz",
+          "grains do not turn from the insertion on, in the same bed", grain_rotation=False,
+          rod_law=Path("docs") / "dem" / "user-plastic-lp-no-rotation-medium.json"),
+    Check("sandfish-tapered-lp-4hz-smooth-taper-mu-pp-0.2", "sandfish-tapered-lp-4hz",
+          "the taper smooth, grains' friction mu_pp doubled from the insertion on (0.2), in the "
+          "same bed", grain_friction=0.2, smooth_taper=True,
+          rod_law=Path("docs") / "dem" / "user-lp-mu-pp-0.2-medium.json",
+          against="sandfish-tapered-lp-4hz-smooth-taper"),
     # not a halving: the DEM step changed by one part in a million, how far two runs of the same
     # bed drift apart from a round-off-sized difference over the run (the floor under which a
     # check's change is not resolved; examples/dem_swim_convergence.py does the same in tiny)
@@ -353,7 +374,8 @@ def open_run(point: Point | Check, out: Path, progress: bool = False):
         numerics = CouplingNumerics(point.dem_dt, point.mujoco_dt, interval)
         return DemSwim(point.scenario(), point.mode, depth=point.depth, margin=point.bed_margin,
                        numerics=numerics, out=out, progress=progress,
-                       grain_friction=point.grain_friction, smooth_taper=point.smooth_taper)
+                       grain_friction=point.grain_friction, smooth_taper=point.smooth_taper,
+                       grain_rotation=point.grain_rotation)
     return DemSwim(point.scenario(), "user", out=out, progress=progress)
 
 
@@ -444,7 +466,8 @@ def over_beds(checks: list[dict], runs: list[dict]) -> dict | None:
     halved = [row for row in checks if (
         (c := by_name[row["name"]]).exchange_steps == 2 and c.dem_dt is None
         and c.mujoco_dt is None and c.depth is None and c.bed_margin == 1.0
-        and c.grain_friction is None and not c.smooth_taper  # (the staircase's beds)
+        # (the staircase's beds, table S1's grains)
+        and c.grain_friction is None and c.grain_rotation and not c.smooth_taper
         and row["grains"] == row["base_grains"])]
     if len(halved) < 2:
         return None
@@ -471,7 +494,7 @@ def smooth_taper_over_beds(checks: list[dict]) -> dict | None:
     rows = [row for row in checks if (
         (c := by_name[row["name"]]).smooth_taper and c.exchange_steps is None
         and c.dem_dt is None and c.mujoco_dt is None and c.depth is None and c.mode == "user"
-        and c.bed_margin == 1.0 and c.grain_friction is None
+        and c.bed_margin == 1.0 and c.grain_friction is None and c.grain_rotation
         # against a staircase run: the table's (not a check) or a check of the staircase
         and not (row["base"] in by_name and by_name[row["base"]].smooth_taper))]
     by_point: dict[str, list[dict]] = {}
@@ -504,7 +527,8 @@ def _ran_as(result: dict, check: Check) -> bool:
     mujoco_dt = check.mujoco_dt or COUPLING_MUJOCO_DT
     substeps = math.ceil(steps * result["dem_dt"] / mujoco_dt - 1e-9)
     return (check.dem_dt is None and check.depth is None and check.bed_margin == 1.0
-            and check.seed == 0 and check.grain_friction is None and check.mode == "user"
+            and check.seed == 0 and check.grain_friction is None and check.grain_rotation
+            and check.mode == "user"
             and not check.smooth_taper
             and round(result["exchange_interval"] / result["dem_dt"]) == steps
             and math.isclose(result["mujoco_dt"], result["exchange_interval"] / substeps,
