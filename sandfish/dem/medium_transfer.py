@@ -2,15 +2,20 @@
 
 Our DEM and the paper's share table S1's grain parameters, but not their rod drags: the law
 fitted to the project's own DEM rods (:mod:`sandfish.dem.rod_drag`, ``docs/dem/user-*.json``)
-is not table S3's, in magnitude (about 0.55-0.6 of it in 3 mm glass at the same depth) nor in
-its ratios, and eta depends on the ratios alone (:func:`rod_ratios`, per unit area: the flat
-head's cap and the sides' drag along the body against the sides' push across it).
+is not table S3's, in magnitude (in 3 mm LP glass at the same depth the sides' F_perp at 90 deg
+and the cap at psi 0 are about 0.6 of it) nor in its ratios, and eta depends on the ratios
+nearly alone (:func:`rod_ratios`, per unit area: the flat head's cap and the sides' drag along
+the body against the sides' push across it).
 
 :func:`carried` reads a DEM swimmer's eta in another medium as the RFT twins of the same
 scenario see the change from one medium to the other: ``eta * twin(to) / twin(from)``, a
 first-order transfer that assumes our swimmer departs from its twin in table S3's medium as it
 does in ours. It also carries each half of the change alone (the sides' law or the end cap's law
 of ``to``, the other kept: :func:`with_law_of`), which says where a difference comes from.
+It is a reading through the RFT, not a prediction: held out within our own DEM (README, "Our
+swimmers read in table S3's medium") it followed the robot into 6 mm plastic with the grains'
+friction doubled to 1-2 points, but under-read the sandfish's slowing in 3 mm glass with the
+friction doubled, or with grains that do not turn, by 7-12 points.
 
 Units: SI; stresses in Pa on the medium's reference rod at its reference depth.
 """
@@ -33,8 +38,7 @@ def rod_ratios(medium: Medium) -> dict:
     ahead (psi = 0, a flat head's) over the sides' normal stress at psi = pi/2 (the push across
     the body); ``side_axial_over_normal``, the sides' axial stress at psi = 0 over the same;
     ``side_axial_over_normal_45``, the sides' axial stress over their normal stress at psi = 45
-    deg, an angle the swimming body's elements pass (figure 6a's inset: the mean |psi| is
-    about 0.8 rad at A/lambda 0.22)."""
+    deg, within the range of angles a swimming body's elements sweep."""
     cap_normal, _ = medium.cap_stresses(0.0)
     side_normal, _ = medium.side_stresses(math.pi / 2)
     _, side_axial = medium.side_stresses(0.0)

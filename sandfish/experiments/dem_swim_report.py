@@ -919,7 +919,8 @@ def _in_table_s3(report: dict) -> list[str]:
             "table S3's law over the twin's with our DEM rod law, the model's head drag; and "
             "with only the sides' or only the end cap's law of table S3): what our swimmer "
             "would swim in the paper's medium if it departed from its twin there as it does "
-            "here.", "",
+            "here. A reading, not a prediction: the checks of another medium below say how "
+            "well the twins follow our DEM swimmer when its medium changes.", "",
             "| run | DEM eta | twin, DEM rod law / table S3 | in table S3's medium "
             "| sides only | cap only | paper |", "|---|---|---|---|---|---|---|"]
     for e in runs:
