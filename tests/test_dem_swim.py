@@ -319,15 +319,22 @@ def test_a_smooth_taper_swims_as_wedges_and_is_part_of_the_setup(tmp_path):
     np.testing.assert_array_equal(again.system.bodies.half_extents[:50, 3], run.coupling.taper[:50])
 
 
+def _plain_and_changed(tmp_path, bed, **changed):
+    """The tiny robot at 64 samples a cycle: a run of table S1's medium swum 2 samples, and a
+    run in the same bed with ``changed`` (DemSwim's keywords) set up, not swum; its folder."""
+    sc = ROBOT.replace(samples_per_cycle=64)
+    plain = DemSwim(sc, "tiny", out=_run_dir(tmp_path, bed, "plain"))
+    plain.run(stop_after=2)
+    changed_dir = _run_dir(tmp_path, bed, "changed")
+    other = DemSwim(sc, "tiny", out=changed_dir, **changed)
+    # the same bed and the same insertion: only the medium differs
+    assert other.system.n == plain.system.n and other.removed == plain.removed
+    return sc, plain, other, changed_dir
+
+
 @pytest.mark.slow
 def test_grain_friction_acts_from_the_insertion_and_is_part_of_the_setup(robot_bed, tmp_path):
-    sc = ROBOT.replace(samples_per_cycle=64)
-    plain = DemSwim(sc, "tiny", out=_run_dir(tmp_path, robot_bed, "plain"))
-    plain.run(stop_after=2)
-    rough_dir = _run_dir(tmp_path, robot_bed, "rough")
-    rough = DemSwim(sc, "tiny", out=rough_dir, grain_friction=0.16)
-    # the same bed and the same insertion: only the friction differs
-    assert rough.system.n == plain.system.n and rough.removed == plain.removed
+    sc, plain, rough, rough_dir = _plain_and_changed(tmp_path, robot_bed, grain_friction=0.16)
     assert plain.system.mu_pp == pytest.approx(0.08) and rough.system.mu_pp == 0.16
     rough.run(stop_after=2)
     assert rough.result()[1]["mu_pp"] == 0.16 and plain.result()[1]["mu_pp"] == 0.08
@@ -348,13 +355,7 @@ def test_grain_rotation_that_is_not_a_bool_is_refused_by_name(flag):
 
 @pytest.mark.slow
 def test_grains_held_from_turning_stay_so_and_are_part_of_the_setup(robot_bed, tmp_path):
-    sc = ROBOT.replace(samples_per_cycle=64)
-    plain = DemSwim(sc, "tiny", out=_run_dir(tmp_path, robot_bed, "plain"))
-    plain.run(stop_after=2)
-    held_dir = _run_dir(tmp_path, robot_bed, "held")
-    held = DemSwim(sc, "tiny", out=held_dir, grain_rotation=False)
-    # the same bed and the same insertion: only the grains' turning differs
-    assert held.system.n == plain.system.n and held.removed == plain.removed
+    sc, plain, held, held_dir = _plain_and_changed(tmp_path, robot_bed, grain_rotation=False)
     held.run(stop_after=2)
     assert np.all(held.system.inv_i == 0.0) and np.all(held.system.omg == 0.0)
     assert np.any(plain.system.omg != 0.0)  # the body turns the grains it touches
